@@ -1,0 +1,135 @@
+"""External yaw disturbances d(t) [rad/s^2], entering the yaw-rate equation through g2 = [0 1]^T (eq. 1).
+
+Edge values are in deg/s^2 (the only sane reading of the paper's d = 2.5 sin(0.6 t), see
+docs/paper-fidelity.md). Each kind declares its parameters once and registers itself by name.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from usv_mav.params import Param, ParamTable, Registry, deg
+
+DISTURBANCES = Registry("disturbance kind")
+
+
+class Disturbance:
+    """Interface: ``reset(rng)``, then ``advance(t_s, dt_s)`` once per plant step and ``value(t_s)`` in it."""
+
+    TABLE: ParamTable
+
+    def __init__(self, params) -> None:
+        self.p = params
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Restart the disturbance; stochastic kinds draw their realisation from ``rng``."""
+
+    def advance(self, t_s: float, dt_s: float) -> None:
+        """Move stochastic states from t_s to t_s + dt_s (deterministic kinds: nothing)."""
+
+    def value(self, t_s: float) -> float:
+        raise NotImplementedError
+
+    def half_step_values(self, t0_s: float, h_s: float, n: int) -> list[float]:
+        """d at t0 + j h / 2 for j = 0 .. 2 n, advancing stochastic states once per plant step (RK4 needs them)."""
+        out = [self.value(t0_s)]
+        for i in range(n):
+            t = t0_s + i * h_s
+            self.advance(t, h_s)
+            out.append(self.value(t + 0.5 * h_s))
+            out.append(self.value(t + h_s))
+        return out
+
+
+class NoDisturbance(Disturbance):
+    TABLE = ParamTable("disturbance none", [], doc="d(t) = 0.")
+
+    def value(self, t_s: float) -> float:
+        return 0.0
+
+    def half_step_values(self, t0_s: float, h_s: float, n: int) -> list[float]:
+        return [0.0] * (2 * n + 1)
+
+
+class Constant(Disturbance):
+    TABLE = ParamTable("disturbance constant", [
+        deg("value_deg_s2", "DST_CONST", 0.0, -1000.0, 1000.0, "deg/s^2", "Constant yaw disturbance d."),
+    ], doc="d(t) = constant (a steady wind moment).")
+
+    def value(self, t_s: float) -> float:
+        return self.p.value_rad_s2
+
+
+class Sinusoid(Disturbance):
+    TABLE = ParamTable("disturbance sinusoid", [
+        deg("amplitude_deg_s2", "DST_AMP", 2.5, 0.0, 1000.0, "deg/s^2",
+            "Amplitude of d = a sin(w t + phi); Section 5.1 uses 2.5 (weak), Section 5.2 uses 3 x 2.5 (strong)."),
+        Param("omega_rad_s", "DST_OMEGA", 0.6, 0.0, 100.0, "rad/s", "Angular frequency w (Section 5: 0.6)."),
+        Param("phase_rad", "DST_PHASE", 0.0, -10.0, 10.0, "rad", "Phase phi (Section 5: 0)."),
+    ], doc="The paper's disturbance d = a sin(w t + phi) (Sections 5.1 and 5.2).")
+
+    def value(self, t_s: float) -> float:
+        p = self.p
+        return p.amplitude_rad_s2 * math.sin(p.omega_rad_s * t_s + p.phase_rad)
+
+    def half_step_values(self, t0_s: float, h_s: float, n: int) -> list[float]:
+        a, w, ph = self.p.amplitude_rad_s2, self.p.omega_rad_s, self.p.phase_rad
+        hh = 0.5 * h_s
+        sin = math.sin
+        return [a * sin(w * (t0_s + j * hh) + ph) for j in range(2 * n + 1)]
+
+
+class WindWave(Disturbance):
+    """Slow wind-like part (first-order Gauss-Markov about a mean) plus a wave-frequency sinusoid.
+
+    b' = -b / tau + sigma sqrt(2 / tau) w(t) (exact discretisation per plant step), so b has standard
+    deviation sigma and correlation time tau (Fossen, Handbook of Marine Craft Hydrodynamics and Motion
+    Control, 2011, Sec. 10.1: slowly varying environmental loads as Gauss-Markov processes).
+    The wave part a_w sin(w_w t + phi) has a random phase drawn at reset.
+    """
+
+    TABLE = ParamTable("disturbance wind_wave", [
+        deg("mean_deg_s2", "DST_WW_MEAN", 1.5, -1000.0, 1000.0, "deg/s^2", "Mean (steady wind) yaw disturbance."),
+        deg("gm_sigma_deg_s2", "DST_WW_SIG", 1.5, 0.0, 1000.0, "deg/s^2",
+            "Standard deviation of the Gauss-Markov (gusts, current) part."),
+        Param("gm_tau_s", "DST_WW_TAU", 20.0, 0.01, 1e5, "s", "Correlation time of the Gauss-Markov part."),
+        deg("wave_amplitude_deg_s2", "DST_WW_WAMP", 1.5, 0.0, 1000.0, "deg/s^2",
+            "Amplitude of the wave-frequency part (first-order wave yaw moment)."),
+        Param("wave_omega_rad_s", "DST_WW_WOM", 1.2, 0.0, 100.0, "rad/s",
+              "Encounter frequency of the wave-frequency part."),
+    ], doc="Wind and waves: a Gauss-Markov slow part plus a wave-frequency sinusoid with random phase.")
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._b = float(rng.normal(0.0, self.p.gm_sigma_rad_s2))
+        self._phase = float(rng.uniform(0.0, 2.0 * math.pi))
+
+    def advance(self, t_s: float, dt_s: float) -> None:
+        p = self.p
+        a = math.exp(-dt_s / p.gm_tau_s)
+        self._b = a * self._b + p.gm_sigma_rad_s2 * math.sqrt(1.0 - a * a) * float(self._rng.standard_normal())
+
+    def value(self, t_s: float) -> float:
+        p = self.p
+        return p.mean_rad_s2 + self._b + p.wave_amplitude_rad_s2 * math.sin(p.wave_omega_rad_s * t_s + self._phase)
+
+
+for _name, _cls in (("none", NoDisturbance), ("constant", Constant), ("sinusoid", Sinusoid),
+                    ("wind_wave", WindWave)):
+    DISTURBANCES.register(_name, _cls)
+
+
+def make_disturbance(spec, source: str) -> Disturbance:
+    """Build a disturbance from a mapping ``{kind: NAME, <its parameters>}``."""
+    from usv_mav.errors import ConfigError
+
+    if spec is None:
+        spec = {"kind": "none"}
+    if not isinstance(spec, dict):
+        raise ConfigError(f"{source}: disturbance = {spec!r}: expected a mapping with a 'kind' key")
+    spec = dict(spec)
+    kind = spec.pop("kind", None)
+    cls = DISTURBANCES.get(kind, f"{source}: disturbance.kind")
+    return cls(cls.TABLE.parse(spec, f"{source}: disturbance"))

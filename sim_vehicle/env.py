@@ -1,0 +1,156 @@
+"""A Gymnasium-like course environment: ``reset(seed=...)`` then ``step(rudder_rad)``.
+
+The true plant is eq. (1) with the scenario's modelling error Delta, integrated by fixed-step RK4 at
+``plant_dt_s`` with the rudder held over each plant step. Optional real-boat effects (off in the paper's
+scenarios): rudder servo with first-order lag and rate limit, Gaussian heading and yaw-rate noise, and a
+measurement (transport) delay. Everything random comes from one ``numpy.random.Generator`` seeded at reset,
+so the same seed gives the same run bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from usv_mav.params import Param, ParamTable, ParamSet, deg
+from usv_mav.units import wrap_pi
+
+from .disturbance import Disturbance, NoDisturbance
+from .model import VEHICLE_PARAMS
+
+PLANT_PARAMS = ParamTable("plant", [
+    Param("delta", "SIM_DELTA", 0.3, -0.9, 10.0, "-",
+          "Modelling error Delta of the true plant (eq. 1, g3 = [0 Delta]^T; Section 5: 0.3)."),
+    Param("plant_dt_s", "SIM_DT", 0.001, 1e-5, 0.05, "s", "Fixed RK4 step of the plant."),
+    deg("rudder_rate_max_deg_s", "SIM_RUD_RATE", 0.0, 0.0, 1000.0, "deg/s",
+        "Rudder servo slew-rate limit; 0 = ideal servo (the paper)."),
+    Param("rudder_lag_s", "SIM_RUD_LAG", 0.0, 0.0, 10.0, "s", "Rudder servo first-order lag; 0 = none."),
+    deg("heading_noise_deg", "SIM_HDG_NSE", 0.0, 0.0, 45.0, "deg", "Heading measurement noise (RMS, white)."),
+    deg("yaw_rate_noise_deg_s", "SIM_RATE_NSE", 0.0, 0.0, 100.0, "deg/s",
+        "Yaw-rate measurement noise (RMS, white)."),
+    Param("sensor_delay_s", "SIM_DELAY", 0.0, 0.0, 2.0, "s",
+          "Transport delay of the attitude measurement (heading and yaw rate)."),
+], doc="The simulated boat's true plant and its real-world imperfections.")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What the autopilot sees: the boat's time, course wrapped to [-pi, pi), yaw rate."""
+
+    t_s: float
+    course_rad: float
+    yaw_rate_rad_s: float
+
+
+class CourseEnv:
+    """The boat. ``step_s`` is the control period: one ``step`` advances the plant by that much."""
+
+    def __init__(self, vehicle: ParamSet | None = None, plant: ParamSet | None = None,
+                 disturbance: Disturbance | None = None, step_s: float = 0.02) -> None:
+        self.vehicle = vehicle or VEHICLE_PARAMS.parse({}, "<defaults>")
+        self.plant = plant or PLANT_PARAMS.parse({}, "<defaults>")
+        self.disturbance = disturbance or NoDisturbance(NoDisturbance.TABLE.parse({}, "<defaults>"))
+        if step_s <= 0:
+            raise ValueError("step_s must be positive")
+        self.step_s = step_s
+        n = step_s / self.plant.plant_dt_s
+        self._substeps = max(1, int(round(n)))
+        self._h = step_s / self._substeps
+        self._delay_steps = int(round(self.plant.sensor_delay_s / self._h))
+        self._rng = np.random.default_rng(0)
+        self.t_s = 0.0
+
+    # -- Gymnasium-like API ---------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, course_rad: float = 0.0, yaw_rate_rad_s: float = 0.0):
+        """Start a run at time 0; returns (observation, info)."""
+        self._rng = np.random.default_rng(seed)
+        self.disturbance.reset(self._rng)
+        self.t_s = 0.0
+        self._k = 0
+        self.x1_rad = float(course_rad)
+        self.x2_rad_s = float(yaw_rate_rad_s)
+        self.rudder_rad = 0.0
+        self.rudder_cmd_rad = 0.0
+        self._d = self.disturbance.value(0.0)
+        self._history: deque = deque(maxlen=self._delay_steps + 1)
+        self._history.append((self.x1_rad, self.x2_rad_s))
+        return self._observe(), self._info()
+
+    def step(self, rudder_cmd_rad: float):
+        """Hold ``rudder_cmd_rad`` for one control period; returns (observation, info)."""
+        v, p = self.vehicle, self.plant
+        umax = v.rudder_max_rad
+        if not math.isfinite(rudder_cmd_rad):
+            rudder_cmd_rad = 0.0
+        cmd = max(-umax, min(umax, rudder_cmd_rad))
+        self.rudder_cmd_rad = cmd
+        K, T, alpha, delta = v.K_per_s, v.T_s, v.alpha_s2_rad2, p.delta
+        kt = K / T
+        g = 1.0 + delta
+        h = self._h
+        lag = p.rudder_lag_s
+        lag_a = 1.0 - math.exp(-h / lag) if lag > 0 else 1.0
+        rate_step = p.rudder_rate_max_rad_s * h if p.rudder_rate_max_rad_s > 0 else math.inf
+        x1, x2 = self.x1_rad, self.x2_rad_s
+        n = self._substeps
+        ds = self.disturbance.half_step_values(self._k * h, h, n)
+        hist = self._history.append
+        rud = self.rudder_rad
+        for i in range(n):
+            # Servo: first-order lag toward the command, then slew-rate limit (exact per plant step).
+            du = (cmd - rud) * lag_a
+            if du > rate_step:
+                du = rate_step
+            elif du < -rate_step:
+                du = -rate_step
+            rud += du
+            bu = kt * rud
+            d0, dm, d1 = ds[2 * i], ds[2 * i + 1], ds[2 * i + 2]
+            # RK4 on (x1, x2) of eq. (1).
+            a1 = g * (-(x2 + alpha * x2 * x2 * x2) / T) + bu + d0
+            y2 = x2 + 0.5 * h * a1
+            a2 = g * (-(y2 + alpha * y2 * y2 * y2) / T) + bu + dm
+            z2 = x2 + 0.5 * h * a2
+            a3 = g * (-(z2 + alpha * z2 * z2 * z2) / T) + bu + dm
+            w2 = x2 + h * a3
+            a4 = g * (-(w2 + alpha * w2 * w2 * w2) / T) + bu + d1
+            x1 += h * (x2 + 2.0 * y2 + 2.0 * z2 + w2) / 6.0
+            x2 += h * (a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0
+            hist((x1, x2))
+        self._k += n
+        self._d = ds[-1]
+        self.rudder_rad = rud
+        self.x1_rad, self.x2_rad_s = x1, x2
+        self.t_s = self._k * h
+        return self._observe(), self._info()
+
+    # -- helpers --------------------------------------------------------------------------------------
+    def _observe(self) -> Observation:
+        x1, x2 = self._history[0]
+        p = self.plant
+        if p.heading_noise_rad > 0:
+            x1 += p.heading_noise_rad * float(self._rng.standard_normal())
+        if p.yaw_rate_noise_rad_s > 0:
+            x2 += p.yaw_rate_noise_rad_s * float(self._rng.standard_normal())
+        return Observation(self.t_s, wrap_pi(x1), x2)
+
+    def lumped_disturbance_rad_s2(self) -> float:
+        """d + Delta f2(x): what a disturbance observer on the nominal model should estimate."""
+        v = self.vehicle
+        x2 = self.x2_rad_s
+        f2 = -(x2 + v.alpha_s2_rad2 * x2 ** 3) / v.T_s
+        return self._d + self.plant.delta * f2
+
+    def _info(self) -> dict:
+        return {
+            "t_s": self.t_s,
+            "course_rad": self.x1_rad,
+            "yaw_rate_rad_s": self.x2_rad_s,
+            "rudder_rad": self.rudder_rad,
+            "rudder_cmd_rad": self.rudder_cmd_rad,
+            "d_rad_s2": self._d,
+            "lumped_d_rad_s2": self.lumped_disturbance_rad_s2(),
+        }

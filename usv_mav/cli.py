@@ -1,0 +1,223 @@
+"""``usv-sitl``: run, compare and tune controllers on the simulated boat.
+
+Every command works with no arguments on the bundled defaults, from any working directory. Bad arguments
+and bad files end with one line ``usv-sitl: error: ...`` and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from . import config, report
+from .errors import UsageError, UsvError
+
+PAPER_PRESETS = ("vbac-paper", "vbac", "pid-paper", "pid-tuned")
+PAPER_SCENARIOS = ("weak", "strong")
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (the field, the value, what is allowed)."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        raise UsageError(message)
+
+
+def _positive_float(name: str, lo: float = 0.0, allow_equal: bool = True):
+    def conv(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a number") from None
+        if value != value or value in (float("inf"), float("-inf")) or value < lo or (not allow_equal and value == lo):
+            op = ">=" if allow_equal else ">"
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a finite number {op} {lo:g}")
+        return value
+
+    return conv
+
+
+def _int(name: str, lo: int = 0):
+    def conv(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected an integer") from None
+        if value < lo:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected an integer >= {lo}")
+        return value
+
+    return conv
+
+
+def _csv_list(text: str) -> list[str]:
+    return [s.strip() for s in text.split(",") if s.strip()]
+
+
+def build_parser() -> OneLineParser:
+    p = OneLineParser(prog="usv-sitl", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", parser_class=OneLineParser)
+
+    r = sub.add_parser("run", help="run one scenario with one controller")
+    r.add_argument("--scenario", default="weak", help="bundled scenario name or YAML path (default: weak)")
+    r.add_argument("--controller", default="vbac", help="controller preset name or YAML path (default: vbac)")
+    r.add_argument("--out", type=Path, default=None, help="output folder (default: ./usv-sitl-out/SCENARIO-CONTROLLER)")
+    r.add_argument("--duration", type=_positive_float("--duration"), default=None,
+                   help="override the scenario's duration [s]; 0 = until stopped (MAVLink SITL only)")
+    r.add_argument("--rate", type=_positive_float("--rate", 1.0), default=None, help="override the control rate [Hz]")
+    r.add_argument("--seed", type=_int("--seed"), default=None, help="override the scenario's seed")
+    r.add_argument("--inprocess", action="store_true", help="fast path: controller and boat in one process")
+    _add_sitl_args(r)
+
+    c = sub.add_parser("compare", help="run several controllers on several scenarios and print a table")
+    c.add_argument("--scenarios", type=_csv_list, default=list(PAPER_SCENARIOS))
+    c.add_argument("--controllers", type=_csv_list, default=list(PAPER_PRESETS),
+                   help="comma-separated presets, or 'all' for every bundled preset")
+    c.add_argument("--json", type=Path, default=None, help="write the runs as JSON here")
+    c.add_argument("--markdown", type=Path, default=None, help="write the table as Markdown here")
+    c.add_argument("--reference", default=None, help="preset the ratios are relative to (default: best per scenario)")
+    c.add_argument("--inprocess", action="store_true", help="fast path: controller and boat in one process")
+    c.add_argument("--jobs", type=_int("--jobs", 1), default=min(2, os.cpu_count() or 1))
+    _add_sitl_args(c)
+
+    t = sub.add_parser("tune", help="tune a controller's declared tunable parameters for minimum ITAE")
+    t.add_argument("--controller", default="pid-paper", help="preset to start from (its kind is tuned)")
+    t.add_argument("--scenario", default="weak")
+    t.add_argument("--budget", type=_int("--budget", 1), default=120, help="ITAE evaluations in all")
+    t.add_argument("--starts", type=_int("--starts", 1), default=4, help="multi-start count")
+    t.add_argument("--seed", type=_int("--seed"), default=0)
+    t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
+    t.add_argument("--name", default=None, help="preset name written into the YAML")
+    t.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def _add_sitl_args(p: argparse.ArgumentParser) -> None:
+    """Options of the MAVLink SITL path (see usv_mav.sitl); harmless for --inprocess."""
+    try:
+        from . import sitl
+    except ImportError:
+        return
+    sitl.add_arguments(p)
+
+
+def _resolve_controllers(names: list[str]) -> list[str]:
+    if names == ["all"]:
+        return config.available("controllers")
+    return names
+
+
+def cmd_run(args) -> int:
+    scenario = config.load_scenario(args.scenario)
+    overrides = {}
+    if args.duration is not None:
+        overrides["duration_s"] = args.duration
+    if args.rate is not None:
+        overrides["control_rate_hz"] = args.rate
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    if overrides:
+        scenario = scenario.with_overrides(**overrides)
+    preset = config.load_preset(args.controller, scenario.name)
+    out = args.out or Path("usv-sitl-out") / f"{scenario.name}-{preset.name}"
+    if args.inprocess or not _sitl_available():
+        from .sim import run_inprocess
+
+        if scenario.run.duration_s <= 0:
+            raise UsageError("--duration = 0: an in-process run needs a positive duration")
+        result = run_inprocess(scenario, preset)
+        report.write_run(result, out, {"mode": "inprocess"})
+    else:
+        from . import sitl
+
+        result = sitl.run_sitl(scenario, preset, out, args)
+    s = result.summary
+    print(f"{result.scenario} / {result.controller}: ITAE {s['itae_deg_s2']:.1f} deg*s^2, steady error "
+          f"{s['steady_error_deg']:.3f} deg, overshoot {s['overshoot_deg']:.2f} deg, max |rudder| "
+          f"{s['max_abs_rudder_deg']:.1f} deg -> {out}")
+    return 0
+
+
+def _sitl_available() -> bool:
+    try:
+        from . import sitl  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _run_one(job):
+    scenario_name, preset_name, inprocess, sitl_args = job
+    from .sim import run_inprocess
+
+    scenario = config.load_scenario(scenario_name)
+    preset = config.load_preset(preset_name, scenario.name)
+    if inprocess or not _sitl_available():
+        return run_inprocess(scenario, preset).row()
+    from . import sitl
+
+    return sitl.run_sitl(scenario, preset, None, sitl_args).row()
+
+
+def cmd_compare(args) -> int:
+    controllers = _resolve_controllers(args.controllers)
+    # Validate every name before starting any run.
+    for s in args.scenarios:
+        config.load_scenario(s)
+    for c in controllers:
+        config.load_preset(c)
+    jobs = [(s, c, args.inprocess, None if args.inprocess else args) for s in args.scenarios for c in controllers]
+    if args.jobs > 1 and args.inprocess and len(jobs) > 1:
+        with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+            rows = list(ex.map(_run_one, jobs))
+    else:
+        rows = [_run_one(j) for j in jobs]
+    reference = args.reference
+    table = report.comparison_table(rows, reference)
+    print(table)
+    if args.json:
+        report.write_json(args.json, {"runs": rows})
+    if args.markdown:
+        report.atomic_write_text(args.markdown, table + "\n")
+    return 0
+
+
+def cmd_tune(args) -> int:
+    from . import tune
+
+    scenario = config.load_scenario(args.scenario)
+    preset = config.load_preset(args.controller, scenario.name)
+    result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts, seed=args.seed,
+                              progress=not args.quiet)
+    gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
+    print(f"tuned {preset.kind} on {scenario.name}: ITAE {result.best_value:.2f} deg*s^2 after "
+          f"{result.evaluations} evaluations (seed {args.seed}): {gains}")
+    if args.out:
+        tune.write_preset(args.out, preset, result, scenario.name, args.name)
+        print(f"wrote {args.out}")
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "compare": cmd_compare, "tune": cmd_tune}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            args = parser.parse_args(["run", *(argv or [])])
+        return COMMANDS[args.command](args)
+    except UsvError as exc:
+        print(f"usv-sitl: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("usv-sitl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

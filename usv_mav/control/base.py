@@ -1,0 +1,130 @@
+"""The interface every controller implements, and the fixed internal step between calls.
+
+A controller is one small callable object with injected time (as simple-pid is): the caller passes the
+boat's time with each measurement, and the controller never reads a clock. Between two calls its internal
+states are integrated with a fixed internal step of at most ``dt_internal_s`` (measurements held), whatever
+the call rate. ``update`` returns a :class:`Command` with the rudder angle and every internal signal.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+from ..params import ParamSet, ParamTable, Registry
+
+
+class Command:
+    """The rudder angle to apply now [rad] and the controller's internal signals (internal units)."""
+
+    __slots__ = ("rudder_rad", "signals")
+
+    def __init__(self, rudder_rad: float, signals: dict[str, float]) -> None:
+        self.rudder_rad = rudder_rad
+        self.signals = signals
+
+    def __repr__(self) -> str:
+        return f"Command(rudder_rad={self.rudder_rad:.6g}, signals={len(self.signals)})"
+
+
+class Tunable:
+    """A parameter the tuner may move: its key and search bounds (edge units), log-scaled or not."""
+
+    __slots__ = ("key", "lo", "hi", "log")
+
+    def __init__(self, key: str, lo: float, hi: float, log: bool = True) -> None:
+        self.key, self.lo, self.hi, self.log = key, lo, hi, log
+
+
+class Controller:
+    """Base class. Subclasses define TABLE, SIGNALS, TUNABLES, ``_start`` and ``_advance``."""
+
+    TABLE: ClassVar[ParamTable]
+    SIGNALS: ClassVar[tuple[str, ...]]
+    TUNABLES: ClassVar[tuple[Tunable, ...]] = ()
+    KIND: ClassVar[str] = ""
+
+    def __init__(self, params: ParamSet, vehicle: ParamSet) -> None:
+        if params.table is not self.TABLE:
+            raise TypeError(f"{type(self).__name__} needs {self.TABLE.name} parameters, got {params.table.name}")
+        self.p = params
+        self.vehicle = vehicle
+        self.u_max_rad = vehicle.rudder_max_rad
+        self.resets = 0
+        self.reset()
+
+    # -- public API -----------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget all internal state; the next ``update`` starts afresh from that measurement."""
+        self._t_s: float | None = None
+        self._last: Command | None = None
+
+    def set_params(self, params: ParamSet) -> None:
+        """Live retune: new parameter values take effect at the next call; internal states are kept."""
+        if params.table is not self.TABLE:
+            raise TypeError(f"{type(self).__name__} needs {self.TABLE.name} parameters")
+        self.p = params
+        self._params_changed()
+
+    def update(self, t_s: float, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
+        """Advance to time ``t_s`` with this measurement and return the rudder command.
+
+        A call whose time goes backwards, or comes more than ``max_gap_s`` after the previous one, restarts
+        the controller from this measurement (a vehicle reboot, or a link that was down).
+        """
+        if not (math.isfinite(t_s) and math.isfinite(course_rad) and math.isfinite(yaw_rate_rad_s)
+                and math.isfinite(target_course_rad)):
+            raise ValueError("controller input is not finite")
+        t_prev = self._t_s
+        if t_prev is None or t_s < t_prev or t_s - t_prev > self.p.max_gap_s:
+            if t_prev is not None:
+                self.resets += 1
+            self._t_s = t_s
+            self._start(course_rad, yaw_rate_rad_s, target_course_rad)
+        else:
+            dt = t_s - t_prev
+            if dt > 0.0:
+                n = max(1, math.ceil(dt / self.p.dt_internal_s - 1e-9))
+                self._advance(n, dt / n, course_rad, yaw_rate_rad_s, target_course_rad)
+            self._t_s = t_s
+        cmd = self._output(course_rad, yaw_rate_rad_s, target_course_rad)
+        self._last = cmd
+        return cmd
+
+    __call__ = update
+
+    @property
+    def last(self) -> Command | None:
+        return self._last
+
+    def state_is_sane(self) -> bool:
+        """False when an internal state is non-finite or past its bounds (the service then falls back)."""
+        return True
+
+    # -- to implement ---------------------------------------------------------------------------------
+    def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
+        raise NotImplementedError
+
+    def _advance(self, n: int, h_s: float, course_rad: float, yaw_rate_rad_s: float,
+                 target_course_rad: float) -> None:
+        raise NotImplementedError
+
+    def _output(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
+        raise NotImplementedError
+
+    def _params_changed(self) -> None:
+        """Hook for derived constants after ``set_params``."""
+
+
+CONTROLLERS = Registry("controller kind")
+
+
+def register(kind: str):
+    """Class decorator: make a controller class available by ``kind`` in presets."""
+
+    def deco(cls):
+        cls.KIND = kind
+        CONTROLLERS.register(kind, cls)
+        return cls
+
+    return deco

@@ -1,0 +1,216 @@
+"""The paper's variable bandwidth adaptive course keeping controller (Section 3), composed.
+
+alpha_u = u_bar + u_lc - u_nn - u_dob - u_r          (Step 4 text: the virtual control law)
+beta_u  from alpha_u through the shunting filter       (eq. 10)
+rudder  = g(v) = u_M tanh(v / u_M)                     (eq. 12), v from the auxiliary system (26)-(28)
+
+Internal states (radians inside): reference filter (z or p, q), observer (x2^, d^), network weights W^,
+robust gain omega^, shunting output beta, auxiliary v and Nussbaum argument eps. They are integrated between
+calls with a fixed internal step (forward Euler; the shunting filter exactly, being linear in beta for a held
+alpha_u), the measurement held over the interval and the observer fed the rudder actually held on the boat.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..params import Param, ParamTable, deg
+from ..units import wrap_pi
+from . import observer, rbf, reference, robust, saturation, shunting, tlc
+from .base import Command, Controller, Tunable, register
+
+BANDWIDTH_MODES = ("printed", "continuous")
+REFERENCE_MODES = ("printed", "prefilter")
+
+VBAC_PARAMS = ParamTable("vbac", [
+    Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
+    Param("wn_max_rad_s", "VB_WN_MAX", 0.5, 0.01, 20.0, "rad/s",
+          "Bandwidth for large course errors (eq. 17 rule; paper: 0.5)."),
+    Param("wn_min_rad_s", "VB_WN_MIN", 0.5 - math.pi / 18.0, 0.01, 20.0, "rad/s",
+          "Bandwidth at zero error, continuous mode only (Remark 1)."),
+    deg("e_switch_deg", "VB_E_SW", 10.0, 0.1, 180.0, "deg",
+        "Course error at which the bandwidth reaches wn_max (eq. 17 rule: pi/18)."),
+    Param("bandwidth_mode", "VB_BW_MODE", "printed", kind="choice", choices=BANDWIDTH_MODES,
+          doc="printed: wn = 0.5 - |e| below pi/18 as under eq. 17; continuous: Remark 1's intent."),
+    Param("reference_mode", "VB_REF_MODE", "printed", kind="choice", choices=REFERENCE_MODES,
+          doc="printed: x2d' = G1 x1_bar, x2d = G2 x1_bar, x1d = x1_bar; prefilter: all from 16/(s+4)^2."),
+    Param("ref_wf_rad_s", "VB_REF_WF", 4.0, 0.05, 100.0, "rad/s", "Corner of G1, G2 and the pre-filter (paper: 4)."),
+    Param("k1", "VB_DOB_K1", 1.0, 0.0, 1e4, "1/s", "Observer gain k1 (eq. 19; Section 5: 1)."),
+    Param("k2", "VB_DOB_K2", 30.0, 0.0, 1e6, "1/s^2", "Observer gain k2 (eq. 19; Section 5: 30)."),
+    Param("delta", "VB_DELTA", 0.3, 0.0, 10.0, "-",
+          "Modelling-error bound the design assumes, in g5 = Delta T / K (eqs. 21, 23; Section 5: 0.3)."),
+    Param("nn_gamma", "VB_NN_GAMMA", 1e-4, 0.0, 1e4, "-", "RBF adaptation gain Gamma (eq. 22; Section 5: 1e-4)."),
+    Param("nn_kappa", "VB_NN_KAPPA", 0.01, 0.0, 1e3, "-", "RBF leakage kappa (eq. 22; Section 5: 0.01)."),
+    Param("nn_n", "VB_NN_N", 7, 1, 64, "-", "Number of RBF centres (not in the paper).", kind="int"),
+    deg("nn_span_deg_s", "VB_NN_SPAN", 20.0, 0.1, 500.0, "deg/s",
+        "RBF centres spread over [-span, span] of yaw rate (not in the paper)."),
+    deg("nn_width_deg_s", "VB_NN_WIDTH", 8.0, 0.01, 500.0, "deg/s", "RBF Gaussian width (not in the paper)."),
+    Param("rb_gamma", "VB_RB_GAMMA", 0.2, 0.0, 1e4, "-", "Robust adaptation gain gamma (eq. 24; Section 5: 0.2)."),
+    Param("rb_iota", "VB_RB_IOTA", 0.001, 0.0, 1e3, "-", "Robust leakage iota (eq. 24; Section 5: 0.001)."),
+    Param("rb_width", "VB_RB_WIDTH", 0.05, 1e-6, 100.0, "-",
+          "Smoothing width of sgn(Theta_2) as tanh(Theta_2/width) (eq. 23; not in the paper)."),
+    Param("shunt_a", "VB_SH_A", 1.0, 1e-3, 1e5, "-", "Shunting decay A (eq. 10; Section 5: 1)."),
+    Param("shunt_b0", "VB_SH_B0", 1.0, 0.0, 1e5, "-",
+          "Constant part of B = D = b0 + f + g (eq. 10; Section 5: 1)."),
+    deg("signal_unit_deg", "VB_SIG_UNIT", 57.29578, 1e-3, 100.0, "deg",
+        "Unit in which the unit-dependent eqs. (10) and (28, eps') read rudder signals: 57.29578 = radians."),
+    Param("aux_c", "VB_AUX_C", 100.0, 0.01, 1e4, "1/s", "Auxiliary system c (eq. 26; Section 5: 100)."),
+    Param("aux_k_ue", "VB_AUX_KUE", 100.0, 0.0, 1e4, "1/s", "Auxiliary gain k_ue (eq. 28; Section 5: 100)."),
+    Param("nu_lambda", "VB_NU_LAM", 0.4, 0.0, 1e3, "-", "Nussbaum adaptation lambda_eps (eq. 28; Section 5: 0.4)."),
+    Param("nu_eps0", "VB_NU_EPS0", 1.8744, -100.0, 100.0, "-",
+          "Initial Nussbaum argument eps0 (N(1.8744) = -1, so the rudder starts as g(v) = beta)."),
+    Param("nu_freeze", "VB_NU_FREEZE", True, kind="bool",
+          doc="Freeze eps while |beta| >= u_M, where e2 cannot vanish (repair, docs/paper-fidelity.md)."),
+    Param("nu_eps_max", "VB_NU_EPSMAX", 50.0, 0.1, 1e4, "-",
+          "Sanity bound on |eps|: past it the state counts as diverged."),
+    Param("dt_internal_s", "VB_DT_INT", 0.001, 1e-5, 0.001, "s", "Fixed internal integration step (<= 1 ms)."),
+    Param("max_gap_s", "VB_MAX_GAP", 1.0, 0.001, 60.0, "s",
+          "Calls further apart than this restart the controller."),
+], doc="Variable bandwidth adaptive TLC (the paper, Section 3). Presets vbac-paper and vbac set these.")
+
+
+@register("vbac")
+class VbacController(Controller):
+    """TLC + variable bandwidth + DOB + RBF + robust term + shunting filter + tanh/aux/Nussbaum."""
+
+    TABLE = VBAC_PARAMS
+    SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
+               "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
+               "w_n_rad_s", "omega_hat", "theta2")
+    TUNABLES = (
+        Tunable("wn_max_rad_s", 0.1, 5.0),
+        Tunable("zeta", 0.4, 2.0),
+        Tunable("k1", 0.5, 100.0),
+        Tunable("k2", 5.0, 5000.0),
+        Tunable("rb_width", 1e-4, 1.0),
+        Tunable("shunt_a", 1.0, 1000.0),
+    )
+
+    def _params_changed(self) -> None:
+        p = self.p
+        self._centres = rbf.centres(p.nn_n, p.nn_span_rad_s)
+        if len(getattr(self, "_w", ())) != p.nn_n:
+            self._w = [0.0] * p.nn_n
+        self._su = p.signal_unit_rad
+        self._printed_ref = p.reference_mode == "printed"
+        self._printed_bw = p.bandwidth_mode == "printed"
+
+    def reset(self) -> None:
+        super().reset()
+        self._w = []
+        self._params_changed()
+
+    def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
+        self._z = course_rad          # G2's first-order filter state (printed mode)
+        self._p = course_rad          # pre-filter course
+        self._q = 0.0                 # pre-filter course rate
+        self._x2_hat = yaw_rate_rad_s
+        self._d_hat = 0.0
+        self._w = [0.0] * self.p.nn_n
+        self._omega = 0.0
+        self._beta = 0.0
+        self._v = 0.0
+        self._eps = self.p.nu_eps0
+        self._held_rudder = 0.0
+        self._sig = {}
+        self._advance(1, 0.0, course_rad, yaw_rate_rad_s, target_course_rad)  # fill the signals
+
+    def _advance(self, n: int, h: float, x1: float, x2: float, tgt: float) -> None:
+        p, v = self.p, self.vehicle
+        K, T, al = v.K_per_s, v.T_s, v.alpha_s2_rad2
+        u_max = self.u_max_rad
+        # Quantities that depend only on the (held) measurement: once per call.
+        e_bw = wrap_pi(x1 - tgt)
+        if self._printed_bw:
+            wn, wn_dot = tlc.bandwidth_printed(e_bw, x2, p.wn_max_rad_s, p.e_switch_rad)
+        else:
+            wn, wn_dot = tlc.bandwidth_continuous(e_bw, x2, p.wn_max_rad_s, p.wn_min_rad_s, p.e_switch_rad)
+        a_cl, b_cl = tlc.closed_loop_coefficients(wn, wn_dot, p.zeta)
+        k_row = tlc.feedback_gains(wn, wn_dot, p.zeta, x2, K, T, al)
+        _, p12, p22 = tlc.lyapunov_p(a_cl, max(b_cl, 0.05 * wn))
+        hb = rbf.gaussian_basis(x2, self._centres, p.nn_width_rad_s)
+        delta = p.delta
+        g5 = delta * T / K
+        g4 = T / K
+        wf = p.ref_wf_rad_s
+        su = self._su
+        sh_a, sh_b0 = p.shunt_a, p.shunt_b0
+        c, k_ue, lam_eps = p.aux_c, p.aux_k_ue, p.nu_lambda
+        freeze = p.nu_freeze
+        k1, k2 = p.k1, p.k2
+        gam, kap = p.nn_gamma, p.nn_kappa
+        rg, ri, rw = p.rb_gamma, p.rb_iota, p.rb_width
+        u_held = self._held_rudder
+        printed_ref = self._printed_ref
+        z, pf, q = self._z, self._p, self._q
+        x2h, dh, w, om, beta, vv, eps = self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v, self._eps
+        for _ in range(n):
+            # Reference (eq. 16 text).
+            x2d_dot = reference.prefilter_accel(pf, q, tgt, wf)
+            if printed_ref:
+                x1d = tgt
+                x2d = reference.g2_output(z, tgt, wf)
+            else:
+                x1d, x2d = pf, q
+            e11 = wrap_pi(x1 - x1d)
+            e12 = x2 - x2d
+            # TLC (16), (17)-(18).
+            u_bar = tlc.nominal_control(x2d, x2d_dot, K, T, al)
+            u_lc = tlc.feedback_control(k_row, e11, e12)
+            th2 = tlc.theta2(p12, p22, e11, e12)
+            # Compensators (20), (21), (23).
+            u_dob = g4 * dh
+            wh = 0.0
+            for wi, hi in zip(w, hb):
+                wh += wi * hi
+            u_nn = g5 * wh
+            u_r = g5 * om * robust.smooth_sign(th2, rw)
+            alpha_u = u_bar + u_lc - u_nn - u_dob - u_r
+            # Shunting filter (10), read in its unit.
+            lam, beq = shunting.shunting_rate_and_target(alpha_u / su, sh_a, sh_b0)
+            beta_dot = -lam * (beta / su - beq) * su
+            # Saturation (12), auxiliary system (26)-(28).
+            gv = saturation.g_tanh(vv, u_max)
+            e2 = gv - beta
+            vs = saturation.g_slope(vv, u_max)
+            w_bar = saturation.aux_w_bar(e2, vv, vs, beta_dot, k_ue, c)
+            v_dot, eps_dot = saturation.aux_derivatives(vv, w_bar, e2, eps, c, lam_eps,
+                                                        freeze and abs(beta) >= u_max)
+            eps_dot /= su * su  # eps' = lambda w_bar e2 with w_bar, e2 read in the signal unit
+            # Observer (19) with the rudder held on the boat, adaptive laws (22), (24).
+            x2h_dot, dh_dot = observer.observer_derivatives(x2h, dh, x2, u_held, k1, k2, K, T, al)
+            x2_tilde = x2 - x2h
+            if gam != 0.0:
+                wd = rbf.weight_derivative(w, hb, delta * th2, x2_tilde, gam, kap)
+                w = [wi + h * di for wi, di in zip(w, wd)]
+            om += h * robust.robust_gain_derivative(om, th2, rg, ri)
+            # Euler step (shunting exact).
+            if printed_ref:
+                z = reference.g2_first_order_step(z, tgt, wf, h)
+            pf, q = pf + h * q, q + h * x2d_dot
+            x2h += h * x2h_dot
+            dh += h * dh_dot
+            beta = shunting.shunting_step(beta / su, alpha_u / su, sh_a, sh_b0, h) * su
+            vv += h * v_dot
+            eps += h * eps_dot
+        self._z, self._p, self._q = z, pf, q
+        self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v, self._eps = x2h, dh, w, om, beta, vv, eps
+        self._sig = {
+            "e_course_rad": e_bw, "x1d_rad": x1d, "x2d_rad_s": x2d, "u_bar_rad": u_bar, "u_lc_rad": u_lc,
+            "u_dob_rad": u_dob, "u_nn_rad": u_nn, "u_r_rad": u_r, "alpha_u_rad": alpha_u, "beta_rad": beta,
+            "v_rad": vv, "e2_rad": e2, "eps": eps, "n_eps": saturation.nussbaum(eps), "d_hat_rad_s2": dh,
+            "w_n_rad_s": wn, "omega_hat": om, "theta2": th2,
+        }
+
+    def _output(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
+        rudder = saturation.g_tanh(self._v, self.u_max_rad)
+        if not math.isfinite(rudder):
+            rudder = 0.0
+        self._held_rudder = rudder
+        return Command(rudder, dict(self._sig))
+
+    def state_is_sane(self) -> bool:
+        vals = (self._v, self._eps, self._omega, self._beta, self._d_hat, self._x2_hat, *self._w)
+        if not all(math.isfinite(x) for x in vals):
+            return False
+        return abs(self._eps) <= self.p.nu_eps_max and abs(self._omega) < 1e6 and max(map(abs, self._w), default=0) < 1e6

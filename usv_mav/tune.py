@@ -1,0 +1,194 @@
+"""One tuner for every controller: seeded multi-start Nelder-Mead minimising ITAE.
+
+The search runs over a controller's declared ``TUNABLES`` (key and bounds, log-scaled where declared),
+mapped to the unit cube; every controller gets the same procedure, budget (number of ITAE evaluations) and
+constraints (the same rudder limit, scenario and plant). Start 0 is the preset's own values; the other starts
+are drawn uniformly in the cube from ``numpy.random.default_rng(seed)``, so the same seed finds the same gains.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .config import Preset, Scenario
+from .errors import UsageError
+
+PENALTY = 1e12  # ITAE given to a run that blew up or produced non-finite numbers
+
+
+@dataclass
+class TuneResult:
+    best_params: dict
+    best_value: float
+    evaluations: int
+    per_start: list = field(default_factory=list)
+
+
+def _to_unit(tun, value: float) -> float:
+    if tun.log:
+        return (math.log(max(value, tun.lo)) - math.log(tun.lo)) / (math.log(tun.hi) - math.log(tun.lo))
+    return (value - tun.lo) / (tun.hi - tun.lo)
+
+
+def _from_unit(tun, u: float) -> float:
+    u = min(1.0, max(0.0, u))
+    if tun.log:
+        return math.exp(math.log(tun.lo) + u * (math.log(tun.hi) - math.log(tun.lo)))
+    return tun.lo + u * (tun.hi - tun.lo)
+
+
+def nelder_mead(f, x0: np.ndarray, budget: int, step: float = 0.15) -> tuple[np.ndarray, float, int]:
+    """Minimise f over the unit cube (points clipped) with at most ``budget`` evaluations."""
+    d = len(x0)
+    evals = 0
+    cache: dict[tuple, float] = {}
+
+    def F(x):
+        nonlocal evals
+        x = np.clip(x, 0.0, 1.0)
+        key = tuple(np.round(x, 12))
+        if key in cache:
+            return cache[key], x
+        if evals >= budget:
+            return math.inf, x
+        evals += 1
+        v = f(x)
+        cache[key] = v
+        return v, x
+
+    simplex = [np.clip(x0, 0, 1)]
+    for i in range(d):
+        p = simplex[0].copy()
+        p[i] = p[i] + step if p[i] + step <= 1.0 else p[i] - step
+        simplex.append(p)
+    vals = []
+    for i, p in enumerate(simplex):
+        v, simplex[i] = F(p)
+        vals.append(v)
+    while evals < budget:
+        order = np.argsort(vals)
+        simplex = [simplex[i] for i in order]
+        vals = [vals[i] for i in order]
+        centroid = np.mean(simplex[:-1], axis=0)
+        worst = simplex[-1]
+        fr, xr = F(centroid + (centroid - worst))
+        if fr < vals[0]:
+            fe, xe = F(centroid + 2.0 * (centroid - worst))
+            simplex[-1], vals[-1] = (xe, fe) if fe < fr else (xr, fr)
+        elif fr < vals[-2]:
+            simplex[-1], vals[-1] = xr, fr
+        else:
+            fc, xc = F(centroid + 0.5 * (worst - centroid)) if fr >= vals[-1] else F(centroid + 0.5 * (xr - centroid))
+            if fc < min(fr, vals[-1]):
+                simplex[-1], vals[-1] = xc, fc
+            else:  # shrink toward the best
+                for i in range(1, len(simplex)):
+                    v, simplex[i] = F(simplex[0] + 0.5 * (simplex[i] - simplex[0]))
+                    vals[i] = v
+        if max(np.max(np.abs(s - simplex[0])) for s in simplex[1:]) < 1e-4:
+            break
+    i = int(np.argmin(vals))
+    return simplex[i], float(vals[i]), evals
+
+
+class ItaeObjective:
+    """ITAE of an in-process run of ``scenario`` with ``preset`` moved to the given unit-cube point."""
+
+    def __init__(self, preset: Preset, scenario: Scenario) -> None:
+        self.preset, self.scenario = preset, scenario
+        self.tunables = preset.cls.TUNABLES
+        if not self.tunables:
+            raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
+
+    def params_at(self, x: np.ndarray) -> dict:
+        return {t.key: _from_unit(t, float(u)) for t, u in zip(self.tunables, x)}
+
+    def __call__(self, x: np.ndarray) -> float:
+        from .sim import run_inprocess
+
+        values = self.params_at(x)
+        try:
+            ctrl = self.preset.cls(self.preset.params.replace("<tuner>", **values), self.scenario.vehicle)
+            itae = run_inprocess(self.scenario, self.preset, ctrl).summary["itae_deg_s2"]
+        except (ArithmeticError, ValueError):
+            return PENALTY
+        return itae if math.isfinite(itae) else PENALTY
+
+
+def _start_points(objective: ItaeObjective, starts: int, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    edge = objective.preset.params.edge
+    first = np.array([_to_unit(t, float(edge[t.key])) for t in objective.tunables])
+    pts = [np.clip(first, 0, 1)]
+    for _ in range(starts - 1):
+        pts.append(rng.uniform(0.0, 1.0, size=len(objective.tunables)))
+    return pts
+
+
+def _run_start(job):
+    objective, x0, budget = job
+    return nelder_mead(objective, x0, budget)
+
+
+def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: int = 4, seed: int = 0,
+                progress: bool = True, jobs: int = 2) -> TuneResult:
+    """Seeded multi-start search; the budget is split evenly over the starts."""
+    objective = ItaeObjective(preset, scenario)
+    starts = max(1, min(starts, budget))
+    per = [budget // starts + (1 if i < budget % starts else 0) for i in range(starts)]
+    points = _start_points(objective, starts, seed)
+    jobs_list = [(objective, x0, b) for x0, b in zip(points, per)]
+    results = []
+    if jobs > 1 and starts > 1:
+        with ProcessPoolExecutor(max_workers=jobs) as ex:
+            for i, r in enumerate(ex.map(_run_start, jobs_list)):
+                results.append(r)
+                _progress(progress, sum(x[2] for x in results), budget, min(x[1] for x in results))
+    else:
+        for job in jobs_list:
+            results.append(_run_start(job))
+            _progress(progress, sum(x[2] for x in results), budget, min(x[1] for x in results))
+    if progress:
+        print(file=sys.stderr)
+    best = min(range(len(results)), key=lambda i: results[i][1])
+    x, v, _ = results[best]
+    return TuneResult(objective.params_at(x), v, sum(r[2] for r in results),
+                      [{"start": i, "itae_deg_s2": r[1], "evaluations": r[2], **objective.params_at(r[0])}
+                       for i, r in enumerate(results)])
+
+
+def _progress(enabled: bool, done: int, total: int, best: float) -> None:
+    if not enabled:
+        return
+    width = 30
+    filled = int(width * min(done, total) / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} evaluations, best ITAE {best:.2f}")
+    sys.stderr.flush()
+
+
+def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: str, name: str | None = None,
+                 merge: bool = True) -> None:
+    """Write (or update the per_scenario entry of) a tuned preset YAML, atomically."""
+    from .report import atomic_write_text
+
+    path = Path(path)
+    doc = {}
+    if merge and path.is_file():
+        doc = yaml.safe_load(path.read_text()) or {}
+    doc.setdefault("description", f"{name or path.stem}: {preset.kind} tuned by usv-sitl tune "
+                                  f"(seeded multi-start Nelder-Mead on ITAE).")
+    doc["kind"] = preset.kind
+    doc.setdefault("params", {k: v for k, v in preset.params.edge.items()})
+    per = doc.setdefault("per_scenario", {}) or {}
+    per[scenario_name] = {k: float(f"{v:.6g}") for k, v in result.best_params.items()}
+    doc["per_scenario"] = per
+    header = (f"# Written by usv-sitl tune. Last run: scenario {scenario_name}, {result.evaluations} evaluations,\n"
+              f"# ITAE {result.best_value:.3f} deg*s^2.\n")
+    atomic_write_text(path, header + yaml.safe_dump(doc, sort_keys=False))
