@@ -1,0 +1,76 @@
+"""Benchmarks of the pure core: controller update cost and in-process simulation speed.
+
+Used by tools/bench.py (``--section core``). Each controller preset runs the `weak` scenario closed loop at
+50 Hz; every ``update`` call (internal steps included) is timed with ``time.perf_counter_ns``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import numpy as np  # noqa: E402
+
+from sim_vehicle.env import CourseEnv  # noqa: E402
+from usv_mav import config  # noqa: E402
+
+
+def controller_cost(preset_name: str, scenario_name: str = "weak", duration_s: float = 40.0) -> dict:
+    scen = config.load_scenario(scenario_name).with_overrides(duration_s=duration_s, control_rate_hz=50.0)
+    preset = config.load_preset(preset_name, scen.name)
+    ctrl = preset.build(scen.vehicle)
+    env = CourseEnv(scen.vehicle, scen.plant, scen.make_disturbance(), 1.0 / 50.0)
+    obs, _ = env.reset(seed=0, course_rad=scen.run.initial_course_rad)
+    target = scen.run.target_course_rad
+    n = int(duration_s * 50)
+    cost_ns = np.empty(n)
+    clock = time.perf_counter_ns
+    for k in range(n):
+        t0 = clock()
+        cmd = ctrl.update(obs.t_s, obs.course_rad, obs.yaw_rate_rad_s, target)
+        cost_ns[k] = clock() - t0
+        obs, _ = env.step(cmd.rudder_rad)
+    us = cost_ns[1:] / 1000.0
+    return {"preset": preset_name, "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+            "calls": int(us.size)}
+
+
+def sim_speed(preset_name: str = "vbac", scenario_name: str = "weak") -> dict:
+    from usv_mav.sim import run_inprocess
+
+    scen = config.load_scenario(scenario_name)
+    preset = config.load_preset(preset_name, scen.name)
+    t0 = time.perf_counter()
+    run_inprocess(scen, preset)
+    wall = time.perf_counter() - t0
+    return {"preset": preset_name, "scenario": scenario_name, "sim_s": scen.run.duration_s, "wall_s": wall,
+            "realtime_factor": scen.run.duration_s / wall}
+
+
+def run() -> dict:
+    presets = config.available("controllers")
+    return {"controller_cost": [controller_cost(p) for p in presets],
+            "inprocess_speed": [sim_speed("vbac"), sim_speed("pid-paper")]}
+
+
+def format_table(res: dict) -> str:
+    lines = ["controller update cost (50 Hz calls, internal steps included)",
+             f"  {'preset':<22}{'median us':>12}{'p99 us':>12}"]
+    for r in res["controller_cost"]:
+        lines.append(f"  {r['preset']:<22}{r['median_us']:>12.1f}{r['p99_us']:>12.1f}")
+    lines.append("in-process simulation speed")
+    for r in res["inprocess_speed"]:
+        lines.append(f"  {r['preset']:<22}{r['realtime_factor']:>10.1f} x real time "
+                     f"({r['sim_s']:.0f} s simulated in {r['wall_s']:.2f} s)")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import json
+
+    res = run()
+    print(format_table(res))
+    print(json.dumps(res, indent=1))
