@@ -189,7 +189,9 @@ def cmd_tune(args) -> int:
     from . import tune
 
     scenario = config.load_scenario(args.scenario)
-    preset = config.load_preset(args.controller, scenario.name)
+    # Start from the preset's base values, never from an earlier tuning's per_scenario entry, so the same
+    # seed and budget always find the same gains whatever the file held before.
+    preset = config.load_preset(args.controller)
     result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts, seed=args.seed,
                               progress=not args.quiet)
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())

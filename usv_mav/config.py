@@ -31,7 +31,7 @@ RUN_PARAMS = ParamTable("run", [
 ], doc="How a scenario is run.")
 
 SCENARIO_KEYS = ("description", "vehicle", "run", "plant", "disturbance")
-PRESET_KEYS = ("description", "kind", "params", "per_scenario")
+PRESET_KEYS = ("description", "kind", "params", "per_scenario", "tuning")
 
 
 def configs_dir() -> Path:

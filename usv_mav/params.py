@@ -133,6 +133,8 @@ def deg(key: str, mav: str, default: float, lo: float | None = None, hi: float |
 
 
 def _fmt(x: float) -> str:
+    if float(x).is_integer() and abs(x) < 1e15:
+        return str(int(x))
     return f"{x:g}"
 
 

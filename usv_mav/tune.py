@@ -29,6 +29,9 @@ class TuneResult:
     best_value: float
     evaluations: int
     per_start: list = field(default_factory=list)
+    budget: int = 0
+    starts: int = 0
+    seed: int = 0
 
 
 def _to_unit(tun, value: float) -> float:
@@ -161,7 +164,7 @@ def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: i
     x, v, _ = results[best]
     return TuneResult(objective.params_at(x), v, sum(r[2] for r in results),
                       [{"start": i, "itae_deg_s2": r[1], "evaluations": r[2], **objective.params_at(r[0])}
-                       for i, r in enumerate(results)])
+                       for i, r in enumerate(results)], budget, starts, seed)
 
 
 def _progress(enabled: bool, done: int, total: int, best: float) -> None:
@@ -189,6 +192,9 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
     per = doc.setdefault("per_scenario", {}) or {}
     per[scenario_name] = {k: float(f"{v:.6g}") for k, v in result.best_params.items()}
     doc["per_scenario"] = per
-    header = (f"# Written by usv-sitl tune. Last run: scenario {scenario_name}, {result.evaluations} evaluations,\n"
-              f"# ITAE {result.best_value:.3f} deg*s^2.\n")
+    tuning = doc.setdefault("tuning", {}) or {}
+    tuning[scenario_name] = {"budget": result.budget, "evaluations": result.evaluations, "starts": result.starts,
+                             "seed": result.seed, "itae_deg_s2": float(f"{result.best_value:.6g}")}
+    doc["tuning"] = tuning
+    header = "# Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.\n"
     atomic_write_text(path, header + yaml.safe_dump(doc, sort_keys=False))

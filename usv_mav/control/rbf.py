@@ -38,3 +38,13 @@ def weight_derivative(w: list[float], h: list[float], theta3: float, x2_tilde: f
     g = gamma * (theta3 + x2_tilde)
     gk = gamma * kappa
     return [g * hi - gk * wi for wi, hi in zip(w, h)]
+
+
+def weight_drive(theta3: float, x2_tilde: float, gamma: float) -> float:
+    """The scalar Gamma (Theta_3 + x2~) that multiplies h in eq. (22).
+
+    While h is constant (the yaw rate is held between two measurements), Euler steps of eq. (22),
+    W_{k+1} = (1 - h Gamma kappa) W_k + h drive_k h_vec, keep W_k = (1 - h Gamma kappa)^k W_0 + G_k h_vec with the
+    scalar G_{k+1} = (1 - h Gamma kappa) G_k + h drive_k, so the controller integrates scalars only.
+    """
+    return gamma * (theta3 + x2_tilde)

@@ -144,6 +144,10 @@ class VbacController(Controller):
         printed_ref = self._printed_ref
         z, pf, q = self._z, self._p, self._q
         x2h, dh, w, om, beta, vv, eps = self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v, self._eps
+        decay = 1.0 - h * gam * kap
+        hh = sum(hi * hi for hi in hb)
+        wh = sum(wi * hi for wi, hi in zip(w, hb))
+        g_acc = 0.0
         for _ in range(n):
             # Reference (eq. 16 text).
             x2d_dot = reference.prefilter_accel(pf, q, tgt, wf)
@@ -160,9 +164,6 @@ class VbacController(Controller):
             th2 = tlc.theta2(p12, p22, e11, e12)
             # Compensators (20), (21), (23).
             u_dob = g4 * dh
-            wh = 0.0
-            for wi, hi in zip(w, hb):
-                wh += wi * hi
             u_nn = g5 * wh
             u_r = g5 * om * robust.smooth_sign(th2, rw)
             alpha_u = u_bar + u_lc - u_nn - u_dob - u_r
@@ -180,9 +181,9 @@ class VbacController(Controller):
             # Observer (19) with the rudder held on the boat, adaptive laws (22), (24).
             x2h_dot, dh_dot = observer.observer_derivatives(x2h, dh, x2, u_held, k1, k2, K, T, al)
             x2_tilde = x2 - x2h
-            if gam != 0.0:
-                wd = rbf.weight_derivative(w, hb, delta * th2, x2_tilde, gam, kap)
-                w = [wi + h * di for wi, di in zip(w, wd)]
+            drive = rbf.weight_drive(delta * th2, x2_tilde, gam)  # eq. (22), scalar form (see weight_drive)
+            g_acc = decay * g_acc + h * drive
+            wh = decay * wh + h * drive * hh
             om += h * robust.robust_gain_derivative(om, th2, rg, ri)
             # Euler step (shunting exact).
             if printed_ref:
@@ -193,6 +194,9 @@ class VbacController(Controller):
             beta = shunting.shunting_step(beta / su, alpha_u / su, sh_a, sh_b0, h) * su
             vv += h * v_dot
             eps += h * eps_dot
+        if n and h > 0.0:
+            dn = decay ** n
+            w = [dn * wi + g_acc * hi for wi, hi in zip(w, hb)]
         self._z, self._p, self._q = z, pf, q
         self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v, self._eps = x2h, dh, w, om, beta, vv, eps
         self._sig = {
