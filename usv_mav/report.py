@@ -108,7 +108,7 @@ def write_run(result: RunResult, out_dir: Path, extra: dict | None = None) -> No
 
 
 COLUMNS = (("itae_deg_s2", "ITAE [deg*s^2]", "{:.1f}"), ("steady_error_deg", "steady err [deg]", "{:.3f}"),
-           ("overshoot_deg", "overshoot [deg]", "{:.2f}"), ("max_abs_rudder_deg", "max |rudder| [deg]", "{:.1f}"),
+           ("overshoot_deg", "overshoot [deg]", "{:.2f}"), ("max_abs_rudder_deg", "max abs rudder [deg]", "{:.1f}"),
            ("saturated_fraction", "saturated", "{:.3f}"), ("rudder_tv_deg", "rudder TV [deg]", "{:.0f}"))
 
 

@@ -76,7 +76,7 @@ class VbacController(Controller):
     TABLE = VBAC_PARAMS
     SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
                "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
-               "w_n_rad_s", "omega_hat", "theta2")
+               "wn_rad_per_s", "omega_hat", "theta2")
     TUNABLES = (
         Tunable("wn_max_rad_s", 0.1, 5.0),
         Tunable("zeta", 0.4, 2.0),
@@ -203,7 +203,7 @@ class VbacController(Controller):
             "e_course_rad": e_bw, "x1d_rad": x1d, "x2d_rad_s": x2d, "u_bar_rad": u_bar, "u_lc_rad": u_lc,
             "u_dob_rad": u_dob, "u_nn_rad": u_nn, "u_r_rad": u_r, "alpha_u_rad": alpha_u, "beta_rad": beta,
             "v_rad": vv, "e2_rad": e2, "eps": eps, "n_eps": saturation.nussbaum(eps), "d_hat_rad_s2": dh,
-            "w_n_rad_s": wn, "omega_hat": om, "theta2": th2,
+            "wn_rad_per_s": wn, "omega_hat": om, "theta2": th2,
         }
 
     def _output(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
