@@ -6,5 +6,5 @@ shunting (10), saturation (11)-(13), (26)-(28). ``vbac`` composes them; ``pid`` 
 Controllers are found by kind in ``CONTROLLERS`` (presets in configs/controllers name the kind).
 """
 
-from . import pid, vbac  # noqa: F401  (registration)
+from . import adrc, cascade, pid, vbac  # noqa: F401  (registration)
 from .base import CONTROLLERS, Command, Controller, Tunable  # noqa: F401

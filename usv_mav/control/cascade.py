@@ -1,0 +1,173 @@
+"""ArduPilot Rover-style cascade: heading error -> turn-rate target -> turn-rate PID -> rudder.
+
+Written from the documented behaviour of ArduPilot Rover's steering controller (AR_AttitudeControl, used by
+Rover for boats in its heading-holding modes) and its documented parameters; no code is copied. The
+parameter names follow ArduPilot's (ATC_STR_ANG_P, ATC_STR_RAT_MAX, ATC_STR_ACC_MAX, ATC_STR_RAT_FF/P/I/
+IMAX/D/FLTT/FLTE/FLTD), and the defaults are ArduPilot's, so the `cascade` preset is "ArduPilot out of the
+box" on this hull. As in ArduPilot, the turn-rate loop's output is a normalised steering command in [-1, 1]
+(here: rudder / u_M), so the rate gains are per rad/s of turn-rate error.
+
+Outer (angle) loop, every internal step with the held measurement:
+
+    e        = wrap(target - course)
+    r_des    = ang_p e                                   turn rate asked for by the heading error
+    r_des    = clamp(r_des, +-rat_max)                   maximum turn rate (0 = no limit)
+    r_des    = clamp(r_des, +-sqrt(2 |e| acc_max))       stopping-distance limit: the turn can still be
+                                                         stopped at the target with acc_max (0 = off)
+    r_tgt    = clamp(r_des, r_tgt_prev +- acc_max h)     slew limit on the rate target (0 = off)
+    r_tgt    = clamp(r_tgt, +-rat_max)
+
+Inner (rate) loop: a PID on the turn-rate error with low-pass filters on the target (FLTT), the error (FLTE)
+and the derivative (FLTD); a feed-forward ff * r_tgt; the integrator limited to +-imax and frozen while the
+rudder is at its limit (it may still move toward zero, as ArduPilot's PID does):
+
+    steer    = ff r_tgt + p e_r + i integral(e_r) + d e_r'     rudder = u_M clamp(steer, -1, 1)
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..params import Param, ParamTable, deg
+from ..units import wrap_pi
+from .base import Command, Controller, Tunable, register
+
+CASCADE_PARAMS = ParamTable("cascade", [
+    Param("ang_p", "CAS_ANG_P", 2.0, 0.0, 100.0, "1/s",
+          "Heading-error to turn-rate gain: rad/s of turn rate per rad of error (ArduPilot ATC_STR_ANG_P, "
+          "default 2)."),
+    deg("rat_max_deg_s", "CAS_RAT_MAX", 120.0, 0.0, 1000.0, "deg/s",
+        "Maximum turn-rate target; 0 = no limit (ArduPilot ATC_STR_RAT_MAX, default 120)."),
+    deg("acc_max_deg_s2", "CAS_ACC_MAX", 120.0, 0.0, 10000.0, "deg/s^2",
+        "Maximum turn acceleration: slew limit of the rate target and the stopping-distance limit "
+        "sqrt(2 |e| acc_max); 0 = neither (ArduPilot ATC_STR_ACC_MAX, default 120)."),
+    Param("rat_ff", "CAS_RAT_FF", 0.2, 0.0, 100.0, "1/(rad/s)",
+          "Feed-forward: steering (rudder / u_M) per rad/s of turn-rate target (ArduPilot ATC_STR_RAT_FF, "
+          "default 0.2; this hull needs about 1 / (K u_M) = 4.1 for a steady turn)."),
+    Param("rat_p", "CAS_RAT_P", 0.2, 0.0, 100.0, "1/(rad/s)",
+          "Turn-rate P gain: steering per rad/s of rate error (ArduPilot ATC_STR_RAT_P, default 0.2)."),
+    Param("rat_i", "CAS_RAT_I", 0.2, 0.0, 100.0, "1/rad",
+          "Turn-rate I gain: steering per rad of integrated rate error (ArduPilot ATC_STR_RAT_I, default 0.2)."),
+    Param("rat_imax", "CAS_RAT_IMAX", 1.0, 0.0, 1.0, "-",
+          "Limit of the integrator's share of the steering command (ArduPilot ATC_STR_RAT_IMAX, default 1)."),
+    Param("rat_d", "CAS_RAT_D", 0.0, 0.0, 100.0, "s/rad",
+          "Turn-rate D gain: steering per rad/s^2 of rate-error change (ArduPilot ATC_STR_RAT_D, default 0)."),
+    Param("rat_fltt_hz", "CAS_RAT_FLTT", 0.0, 0.0, 100.0, "Hz",
+          "Low-pass corner on the rate target; 0 = off (ArduPilot ATC_STR_RAT_FLTT)."),
+    Param("rat_flte_hz", "CAS_RAT_FLTE", 10.0, 0.0, 100.0, "Hz",
+          "Low-pass corner on the rate error; 0 = off (ArduPilot ATC_STR_RAT_FLTE / FILT, default 10)."),
+    Param("rat_fltd_hz", "CAS_RAT_FLTD", 10.0, 0.0, 100.0, "Hz",
+          "Low-pass corner on the derivative term; 0 = off (ArduPilot ATC_STR_RAT_FLTD, default 10)."),
+    Param("dt_internal_s", "CAS_DT_INT", 0.001, 1e-5, 0.02, "s",
+          "Fixed internal step of the cascade (filters, slew limit, integrator); ArduPilot runs it at its "
+          "loop rate."),
+    Param("max_gap_s", "CAS_MAX_GAP", 1.0, 0.001, 60.0, "s", "Calls further apart than this restart the cascade."),
+], doc="ArduPilot Rover-style steering cascade: heading P with rate, stopping-distance and slew limits, then a "
+       "turn-rate PID with feed-forward and an integrator frozen while the rudder is at its limit.")
+
+
+def _lp_alpha(corner_hz: float, h_s: float) -> float:
+    """Discrete first-order low-pass coefficient for a corner frequency (1 = pass-through when off)."""
+    if corner_hz <= 0.0:
+        return 1.0
+    rc = 1.0 / (2.0 * math.pi * corner_hz)
+    return h_s / (h_s + rc)
+
+
+@register("cascade")
+class CascadeController(Controller):
+    TABLE = CASCADE_PARAMS
+    SIGNALS = ("e_course_rad", "rate_des_rad_s", "rate_tgt_rad_s", "rate_err_rad_s", "ff", "p", "i", "d",
+               "steer", "limited")
+    # Search bounds (edge units). The rate limit stays at ArduPilot's default (far above what this hull can
+    # turn: about 14 deg/s at full rudder), the filters at their defaults; the tuner moves the gains and the
+    # acceleration limit, which sets both the slew of the rate target and the stopping-distance limit.
+    TUNABLES = (
+        Tunable("ang_p", 0.1, 20.0),
+        Tunable("acc_max_deg_s2", 1.0, 1000.0),
+        Tunable("rat_ff", 0.05, 20.0),
+        Tunable("rat_p", 0.01, 50.0),
+        Tunable("rat_i", 0.001, 50.0),
+        Tunable("rat_d", 0.0005, 5.0),
+    )
+
+    def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
+        # As ArduPilot does on (re)start: filters reset, integrator zero, rate target = measured rate.
+        self._rate_tgt = yaw_rate_rad_s
+        self._tgt_f = yaw_rate_rad_s
+        self._err_f = 0.0
+        self._err_prev = 0.0
+        self._d_f = 0.0
+        self._i = 0.0
+        self._limited = False
+        self._fresh = True
+        self._rate_des = 0.0
+        self._sig = {}
+        self._advance(1, 0.0, course_rad, yaw_rate_rad_s, target_course_rad)  # fill the signals
+
+    def _advance(self, n: int, h: float, course: float, rate: float, target: float) -> None:
+        p = self.p
+        e = wrap_pi(target - course)
+        # Outer loop: depends only on the held measurement, so once per call.
+        r_des = p.ang_p * e
+        rmax = p.rat_max_rad_s
+        if rmax > 0.0:
+            r_des = max(-rmax, min(rmax, r_des))
+        acc = p.acc_max_rad_s2
+        if acc > 0.0:
+            stop = math.sqrt(2.0 * abs(e) * acc)
+            r_des = max(-stop, min(stop, r_des))
+        step = acc * h if acc > 0.0 else math.inf
+        a_t, a_e, a_d = (_lp_alpha(p.rat_fltt_hz, h), _lp_alpha(p.rat_flte_hz, h), _lp_alpha(p.rat_fltd_hz, h))
+        kp, ki, kd, ff, imax = p.rat_p, p.rat_i, p.rat_d, p.rat_ff, p.rat_imax
+        r_tgt, tgt_f, err_f, err_prev, d_f, i_acc = (self._rate_tgt, self._tgt_f, self._err_f, self._err_prev,
+                                                      self._d_f, self._i)
+        limited = self._limited
+        fresh = self._fresh
+        out = 0.0
+        for _ in range(n):
+            # Slew (acceleration) limit, then the rate limit, on the rate target.
+            if r_des > r_tgt + step:
+                r_tgt += step
+            elif r_des < r_tgt - step:
+                r_tgt -= step
+            else:
+                r_tgt = r_des
+            if rmax > 0.0:
+                r_tgt = max(-rmax, min(rmax, r_tgt))
+            # Rate PID with filtered target, error and derivative.
+            tgt_f += a_t * (r_tgt - tgt_f)
+            err = tgt_f - rate
+            if fresh:  # first sample after a reset: filters start on the signal, no derivative kick
+                err_f = err
+                err_prev = err
+                fresh = False
+            else:
+                err_f += a_e * (err - err_f)
+            if h > 0.0:
+                d_f += a_d * ((err_f - err_prev) / h - d_f)
+            err_prev = err_f
+            # Integrator: frozen while the rudder is at its limit unless the step moves it toward zero.
+            if ki > 0.0:
+                di = ki * err_f * h
+                if not limited or (i_acc > 0.0 and di < 0.0) or (i_acc < 0.0 and di > 0.0):
+                    i_acc += di
+                    i_acc = max(-imax, min(imax, i_acc))
+            out = ff * tgt_f + kp * err_f + i_acc + kd * d_f
+            limited = abs(out) >= 1.0
+        self._rate_tgt, self._tgt_f, self._err_f, self._err_prev, self._d_f, self._i = (r_tgt, tgt_f, err_f,
+                                                                                        err_prev, d_f, i_acc)
+        self._limited = limited
+        self._fresh = fresh
+        self._sig = {"e_course_rad": e, "rate_des_rad_s": r_des, "rate_tgt_rad_s": r_tgt,
+                     "rate_err_rad_s": err_f, "ff": ff * tgt_f, "p": kp * err_f, "i": i_acc, "d": kd * d_f,
+                     "steer": out, "limited": 1.0 if limited else 0.0}
+
+    def _output(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
+        steer = self._sig.get("steer", 0.0)
+        steer = max(-1.0, min(1.0, steer)) if math.isfinite(steer) else 0.0
+        return Command(steer * self.u_max_rad, dict(self._sig))
+
+    def state_is_sane(self) -> bool:
+        vals = (self._rate_tgt, self._tgt_f, self._err_f, self._d_f, self._i)
+        return all(math.isfinite(x) and abs(x) < 1e9 for x in vals)
