@@ -1,8 +1,8 @@
 description: >-
   The product's default: the paper's structure with the changes the ablation (tools/ablation.py) justifies,
-  each measured in docs/paper-fidelity.md: a consistent, slower reference pre-filter (feasible nominal
-  rudder), the continuous variable bandwidth of Remark 1, a narrower robust-term smoothing width, and a
-  shunting filter twenty times faster.
+  each measured in docs/paper-fidelity.md: a consistent, slower reference pre-filter (a feasible nominal
+  rudder), the continuous variable bandwidth of Remark 1, a narrower robust-term smoothing width, a
+  shunting filter twenty times faster, and an RBF network that adapts fast enough to do something.
 kind: vbac
 params:
   zeta: 0.707
@@ -11,15 +11,15 @@ params:
   e_switch_deg: 10.0
   bandwidth_mode: continuous
   reference_mode: prefilter
-  ref_wf_rad_s: 1.0
+  ref_wf_rad_s: 2.0
   k1: 1.0
   k2: 30.0
   delta: 0.3
-  nn_gamma: 0.0001
+  nn_gamma: 1.0
   nn_kappa: 0.01
   rb_gamma: 0.2
   rb_iota: 0.001
-  rb_width: 0.01
+  rb_width: 0.005
   shunt_a: 20.0
   shunt_b0: 20.0
   signal_unit_deg: 57.29578

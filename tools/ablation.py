@@ -1,0 +1,119 @@
+#!/usr/bin/env python3
+"""Ablation of the paper's controller: the evidence behind docs/paper-fidelity.md.
+
+Runs in process, on the bundled `weak` and `strong` scenarios:
+  * the path from `vbac-paper` to `vbac`, one change at a time (cumulative);
+  * `vbac` with each of its changes reverted alone;
+  * readings of the paper that we rejected (degrees in eqs. 10 and 28, no eps freeze, ...).
+
+    python tools/ablation.py [--markdown docs/ablation.md] [--jobs 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from usv_mav import config  # noqa: E402
+from usv_mav.sim import run_inprocess  # noqa: E402
+
+# Cumulative path vbac-paper -> vbac; each entry: (label, overrides added at this step).
+PATH = [
+    ("vbac-paper (printed design + repairs)", {}),
+    ("+ continuous variable bandwidth (Remark 1)", {"bandwidth_mode": "continuous", "wn_min_rad_s": 0.3255}),
+    ("+ consistent pre-filter, w_f = 2 rad/s", {"reference_mode": "prefilter", "ref_wf_rad_s": 2.0}),
+    ("+ robust smoothing width 0.005", {"rb_width": 0.005}),
+    ("+ shunting filter A = b0 = 20", {"shunt_a": 20.0, "shunt_b0": 20.0}),
+    ("+ RBF Gamma = 1 (= vbac)", {"nn_gamma": 1.0}),
+]
+
+# vbac with one change reverted to the paper's value.
+REVERT = [
+    ("vbac, printed bandwidth", {"bandwidth_mode": "printed"}),
+    ("vbac, printed G1/G2 reference", {"reference_mode": "printed", "ref_wf_rad_s": 4.0}),
+    ("vbac, pre-filter at the paper's w_f = 4", {"ref_wf_rad_s": 4.0}),
+    ("vbac, robust width 0.05 (vbac-paper's)", {"rb_width": 0.05}),
+    ("vbac, shunting A = b0 = 1 (paper)", {"shunt_a": 1.0, "shunt_b0": 1.0}),
+    ("vbac, RBF Gamma = 1e-4 (paper)", {"nn_gamma": 1e-4}),
+]
+
+# Readings of vbac-paper that we considered and rejected, and sensitivity of what the paper leaves open.
+READINGS = [
+    ("vbac-paper, signals in degrees in (10), (28)", {"signal_unit_deg": 1.0}),
+    ("vbac-paper, eps not frozen while saturated", {"nu_freeze": False}),
+    ("vbac-paper, robust width 0.005", {"rb_width": 0.005}),
+    ("vbac-paper, robust width 0.5", {"rb_width": 0.5}),
+    ("vbac-paper, no robust term (gamma = 0)", {"rb_gamma": 0.0}),
+    ("vbac-paper, no observer (k1 = k2 = 0)", {"k1": 0.0, "k2": 0.0}),
+]
+
+
+def _variants():
+    out, acc = [], {}
+    for label, over in PATH:
+        acc = {**acc, **over}
+        out.append(("path", label, "vbac-paper", dict(acc)))
+    out += [("revert", label, "vbac", over) for label, over in REVERT]
+    out += [("reading", label, "vbac-paper", over) for label, over in READINGS]
+    return out
+
+
+def _run(job):
+    group, label, base, over, scen_name = job
+    scen = config.load_scenario(scen_name)
+    preset = config.load_preset(base, scen_name)
+    try:
+        ctrl = preset.cls(preset.params.replace("<ablation>", **over), scen.vehicle)
+        r = run_inprocess(scen, preset, ctrl)
+    except (ArithmeticError, ValueError) as exc:
+        return group, label, scen_name, {"error": type(exc).__name__}
+    s = r.summary
+    tr = r.trace
+    nn = float(max(abs(x) for x in tr["sig_u_nn_deg"])) if "sig_u_nn_deg" in tr else math.nan
+    return group, label, scen_name, {"itae": s["itae_deg_s2"], "overshoot": s["overshoot_deg"],
+                                     "max_rudder": s["max_abs_rudder_deg"], "sat": s["saturated_fraction"],
+                                     "max_u_nn": nn, "eps_end": float(tr["sig_eps"][-1])}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--markdown", type=Path, default=None)
+    ap.add_argument("--jobs", type=int, default=2)
+    args = ap.parse_args()
+    jobs = [(g, lab, base, over, s) for g, lab, base, over in _variants() for s in ("weak", "strong")]
+    with ProcessPoolExecutor(max_workers=args.jobs) as ex:
+        results = list(ex.map(_run, jobs))
+    table = {}
+    for g, lab, s, res in results:
+        table.setdefault((g, lab), {})[s] = res
+    lines = ["| group | variant | ITAE weak | ITAE strong | overshoot weak [deg] | max rudder [deg] | "
+             "saturated | max abs u_nn [deg] | eps at end |", "|---|---|---|---|---|---|---|---|---|"]
+
+    def cell(res, key, fmt):
+        if "error" in res:
+            return res["error"]
+        v = res[key]
+        return fmt.format(v) if math.isfinite(v) else "diverged"
+
+    for (g, lab), by in table.items():
+        w, st = by["weak"], by["strong"]
+        lines.append(f"| {g} | {lab} | {cell(w, 'itae', '{:.1f}')} | {cell(st, 'itae', '{:.1f}')} | "
+                     f"{cell(w, 'overshoot', '{:.2f}')} | {cell(w, 'max_rudder', '{:.1f}')} | {cell(w, 'sat', '{:.3f}')} | "
+                     f"{cell(w, 'max_u_nn', '{:.4f}')} | {cell(w, 'eps_end', '{:.4g}')} |")
+    text = "\n".join(lines)
+    print(text)
+    if args.markdown:
+        args.markdown.write_text("# Ablation of the paper's controller\n\nGenerated by `python tools/ablation.py "
+                                 "--markdown docs/ablation.md` (in-process, bundled `weak`/`strong` scenarios, "
+                                 "50 Hz calls, 1 ms internal step). ITAE in deg*s^2.\n\n" + text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
