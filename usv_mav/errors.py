@@ -23,3 +23,7 @@ class UsageError(UsvError, ValueError):
 
 class PortInUseError(UsvError, OSError):
     """A UDP port needed by the SITL is already taken."""
+
+
+class LinkFaultsError(UsageError):
+    """A link-fault specification (``tools/link_faults.py --faults``, ``usv-sitl run --link-faults``) is invalid."""
