@@ -78,9 +78,18 @@ def build_parser() -> OneLineParser:
                    help="comma-separated presets, or 'all' for every bundled preset")
     c.add_argument("--json", type=Path, default=None, help="write the runs as JSON here")
     c.add_argument("--markdown", type=Path, default=None, help="write the table as Markdown here")
-    c.add_argument("--reference", default=None, help="preset the ratios are relative to (default: best per scenario)")
+    c.add_argument("--png", type=Path, default=None, help="write a bar chart (ITAE, rudder travel) here")
+    c.add_argument("--reference", default=None,
+                   help="preset the ratios are relative to (default: the best peer of ours in each scenario)")
     c.add_argument("--inprocess", action="store_true", help="fast path: controller and boat in one process")
     c.add_argument("--jobs", type=_int("--jobs", 1), default=min(2, os.cpu_count() or 1))
+    c.add_argument("--duration", type=_positive_float("--duration", 0.0, allow_equal=False), default=None,
+                   help="override every scenario's duration [s]")
+    c.add_argument("--no-cross", action="store_true",
+                   help="no cross-generalisation rows (a tuned preset run with the gains it got on the partner "
+                        "scenario: realistic <-> strong-realistic, weak <-> strong)")
+    c.add_argument("--no-calm", action="store_true",
+                   help="skip the calm-water limit-cycle check (one extra in-process run per row)")
     _add_sitl_args(c)
 
     t = sub.add_parser("tune", help="tune a controller's declared tunable parameters for minimum ITAE")
@@ -92,6 +101,8 @@ def build_parser() -> OneLineParser:
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument("--jobs", type=_int("--jobs", 1), default=min(2, os.cpu_count() or 1),
+                   help="worker processes (the starts run in parallel; the result does not depend on it)")
     return p
 
 
@@ -149,39 +160,107 @@ def _sitl_available() -> bool:
     return True
 
 
+# Cross-generalisation: a preset tuned on one scenario of a pair is also run, with those gains, on the other.
+CROSS_PARTNER = {"realistic": "strong-realistic", "strong-realistic": "realistic", "weak": "strong",
+                 "strong": "weak"}
+
+
+def _split_spec(spec: str) -> tuple[str, str | None]:
+    """``cascade-tuned@realistic`` -> (``cascade-tuned``, ``realistic``): run with realistic's gains."""
+    if "@" in spec:
+        name, tuned_on = spec.rsplit("@", 1)
+        return name, tuned_on
+    return spec, None
+
+
+def _load_spec(spec: str, scenario_name: str | None):
+    name, tuned_on = _split_spec(spec)
+    preset = config.load_preset(name, tuned_on or scenario_name)
+    if tuned_on is not None and tuned_on not in preset.per_scenario:
+        raise UsageError(f"controller = {spec!r}: {name} has no per_scenario entry {tuned_on!r}; it has "
+                         f"{', '.join(preset.per_scenario) or '(none)'}")
+    return preset, tuned_on
+
+
+def calm_scenario(scenario):
+    """The same boat, servo, delay, step and seed, with no disturbance and no sensor noise (the limit-cycle
+    criterion's run: see usv_mav.metrics.is_limit_cycle)."""
+    plant = scenario.plant.replace("<calm>", heading_noise_deg=0.0, yaw_rate_noise_deg_s=0.0)
+    from .metrics import CALM_MIN_DURATION_S
+
+    run = scenario.run.replace("<calm>", duration_s=max(scenario.run.duration_s, CALM_MIN_DURATION_S))
+    return config.Scenario(scenario.name, scenario.description, scenario.vehicle, run, plant,
+                           {"kind": "none"}, scenario.source)
+
+
 def _run_one(job):
-    scenario_name, preset_name, inprocess, sitl_args = job
+    scenario_name, spec, inprocess, sitl_args, duration, calm = job
+    from . import metrics
     from .sim import run_inprocess
 
     scenario = config.load_scenario(scenario_name)
-    preset = config.load_preset(preset_name, scenario.name)
+    if duration is not None:
+        scenario = scenario.with_overrides(duration_s=duration)
+    preset, tuned_on = _load_spec(spec, scenario.name)
     if inprocess or not _sitl_available():
-        return run_inprocess(scenario, preset).row()
-    from . import sitl
+        row = run_inprocess(scenario, preset).row()
+    else:
+        from . import sitl
 
-    return sitl.run_sitl(scenario, preset, None, sitl_args).row()
+        row = sitl.run_sitl(scenario, preset, None, sitl_args).row()
+    row["controller"] = spec
+    row["kind"] = preset.kind
+    row["tuned_on"] = tuned_on or (scenario.name if scenario.name in preset.per_scenario else None)
+    if calm:
+        calm_run = run_inprocess(calm_scenario(scenario), preset)
+        tail = {k: v for k, v in calm_run.summary.items() if k.startswith("tail_")}
+        row.update({"calm_" + k: v for k, v in tail.items()})
+        row["limit_cycle"] = metrics.is_limit_cycle(tail)
+    return row
+
+
+def compare_jobs(scenarios: list[str], controllers: list[str], cross: bool) -> list[tuple[str, str]]:
+    """(scenario, preset spec) pairs, in table order; validates every name before any run starts."""
+    pairs = []
+    for s in scenarios:
+        scen = config.load_scenario(s)
+        specs = list(controllers)
+        for c in controllers:
+            _load_spec(c, scen.name)
+        partner = CROSS_PARTNER.get(scen.name)
+        if cross and partner:
+            for c in controllers:
+                if "@" in c:
+                    continue
+                p = config.load_preset(c)
+                if partner in p.per_scenario and f"{c}@{partner}" not in specs:
+                    specs.append(f"{c}@{partner}")
+        pairs += [(s, c) for c in specs]
+    return pairs
 
 
 def cmd_compare(args) -> int:
     controllers = _resolve_controllers(args.controllers)
-    # Validate every name before starting any run.
-    for s in args.scenarios:
-        config.load_scenario(s)
-    for c in controllers:
-        config.load_preset(c)
-    jobs = [(s, c, args.inprocess, None if args.inprocess else args) for s in args.scenarios for c in controllers]
+    pairs = compare_jobs(args.scenarios, controllers, not args.no_cross)
+    jobs = [(s, c, args.inprocess, None if args.inprocess else args, args.duration, not args.no_calm)
+            for s, c in pairs]
     if args.jobs > 1 and args.inprocess and len(jobs) > 1:
         with ProcessPoolExecutor(max_workers=args.jobs) as ex:
             rows = list(ex.map(_run_one, jobs))
     else:
         rows = [_run_one(j) for j in jobs]
-    reference = args.reference
-    table = report.comparison_table(rows, reference)
+    table = report.comparison_table(rows, args.reference)
+    verdict = report.verdict(rows)
     print(table)
+    if verdict:
+        print()
+        print(verdict)
     if args.json:
-        report.write_json(args.json, {"runs": rows})
+        report.write_json(args.json, report.comparison_json(rows, args.reference))
     if args.markdown:
-        report.atomic_write_text(args.markdown, table + "\n")
+        report.atomic_write_text(args.markdown, table + "\n" + (f"\n{verdict}\n" if verdict else ""))
+    if args.png:
+        report.comparison_chart(rows, args.png)
     return 0
 
 
@@ -193,7 +272,7 @@ def cmd_tune(args) -> int:
     # seed and budget always find the same gains whatever the file held before.
     preset = config.load_preset(args.controller)
     result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts, seed=args.seed,
-                              progress=not args.quiet)
+                              progress=not args.quiet, jobs=args.jobs)
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
     print(f"tuned {preset.kind} on {scenario.name}: ITAE {result.best_value:.2f} deg*s^2 after "
           f"{result.evaluations} evaluations (seed {args.seed}): {gains}")

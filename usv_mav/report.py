@@ -107,25 +107,181 @@ def write_run(result: RunResult, out_dir: Path, extra: dict | None = None) -> No
     plot_run(result, out_dir)
 
 
-COLUMNS = (("itae_deg_s2", "ITAE [deg*s^2]", "{:.1f}"), ("steady_error_deg", "steady err [deg]", "{:.3f}"),
-           ("overshoot_deg", "overshoot [deg]", "{:.2f}"), ("max_abs_rudder_deg", "max abs rudder [deg]", "{:.1f}"),
-           ("saturated_fraction", "saturated", "{:.3f}"), ("rudder_tv_deg", "rudder TV [deg]", "{:.0f}"))
+# Oracle floors of ITAE [deg*s^2]: an oracle that knows d(t) and the true state and steers optimally
+# (bang-bang to the target, then exact cancellation), 10 deg step, 100 s. weak / strong (ideal rudder) are the
+# independent study's figures (docs: /work/shared paper notes); realistic / strong-realistic are computed by
+# tools/floors.py for the scenario as bundled (20 deg/s rudder, 0.1 s lag, its disturbance realisation; the
+# oracle needs no sensors, so noise and delay do not enter). Ratios to a floor only mean something for
+# the bundled scenario of that name (a duration override changes the floor: no ratio is printed then).
+FLOORS = {"weak": 3.9, "strong": 3.7}
+FLOOR_DURATION_S = 100.0
+
+# name, header, format; None values print as "-".
+COLUMNS = (("tuned_on", "tuned on", "{}"),
+           ("itae_deg_s2", "ITAE [deg*s^2]", "{:.1f}"), ("itae_vs_ref", "ITAE / {ref}", "{:.3f}"),
+           ("itae_vs_floor", "ITAE / floor", "{:.0f}"),
+           ("steady_error_deg", "steady err [deg]", "{:.3f}"), ("overshoot_deg", "overshoot [deg]", "{:.2f}"),
+           ("max_abs_rudder_deg", "max abs rudder [deg]", "{:.1f}"), ("saturated_fraction", "saturated", "{:.3f}"),
+           ("rudder_tv_deg", "rudder TV [deg]", "{:.0f}"), ("tv_vs_ref", "TV / {ref}", "{:.2f}"),
+           ("rudder_rate_rms_deg_s", "rudder rate RMS [deg/s]", "{:.2f}"),
+           ("rate_limited_fraction", "rate-limited", "{:.3f}"), ("limit_cycle", "limit cycle", "{}"))
+
+OURS_KIND = "vbac"
+
+
+def _floors() -> dict:
+    out = dict(FLOORS)
+    try:  # computed floors, if tools/floors.py has written them
+        import json as _json
+
+        path = Path(__file__).resolve().parent.parent / "configs" / "floors.json"
+        out.update({k: v["floor_itae_deg_s2"] for k, v in _json.loads(path.read_text())["floors"].items()})
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    return out
+
+
+def _is_own_row(r: dict) -> bool:
+    """A row run with gains meant for its scenario (not a cross-generalisation row)."""
+    return "@" not in str(r["controller"])
+
+
+def best_peers(rows: list[dict]) -> dict:
+    """Per scenario, the peer (any controller kind but ours) with the lowest ITAE, cross rows excluded."""
+    best: dict = {}
+    for r in rows:
+        if r.get("kind") == OURS_KIND or not _is_own_row(r):
+            continue
+        b = best.get(r["scenario"])
+        if b is None or r["itae_deg_s2"] < b["itae_deg_s2"]:
+            best[r["scenario"]] = r
+    return best
+
+
+def annotate(rows: list[dict], reference: str | None = None) -> tuple[list[dict], str]:
+    """Rows with the ratio columns filled in, and the name of what the ratios are relative to."""
+    if reference:
+        refs = {r["scenario"]: r for r in rows if r["controller"] == reference}
+        label = reference
+    else:
+        refs = best_peers(rows)
+        label = "best peer"
+    if not refs:  # no peer in the comparison: relative to the best of all
+        for r in rows:
+            b = refs.get(r["scenario"])
+            if b is None or r["itae_deg_s2"] < b["itae_deg_s2"]:
+                refs[r["scenario"]] = r
+        label = "best"
+    floors = _floors()
+    out = []
+    for r in rows:
+        r = dict(r)
+        ref = refs.get(r["scenario"])
+        r["ratio_reference"] = ref["controller"] if ref else None
+        r["itae_vs_ref"] = r["itae_deg_s2"] / ref["itae_deg_s2"] if ref and ref["itae_deg_s2"] > 0 else None
+        r["tv_vs_ref"] = r["rudder_tv_deg"] / ref["rudder_tv_deg"] if ref and ref["rudder_tv_deg"] > 0 else None
+        floor = floors.get(r["scenario"]) if abs(r.get("duration_s", 0) - FLOOR_DURATION_S) < 1e-6 else None
+        r["floor_itae_deg_s2"] = floor
+        r["itae_vs_floor"] = r["itae_deg_s2"] / floor if floor else None
+        out.append(r)
+    return out, label
+
+
+def _cell(value, fmt: str) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return fmt.format(value)
 
 
 def comparison_table(rows: list[dict], reference: str | None = None) -> str:
-    """A Markdown table like the paper's Tables 1-2, each ITAE as a ratio to ``reference``'s in its scenario
-    (default: to the best ITAE of the scenario)."""
-    head = ["scenario", "controller"] + [c[1] for c in COLUMNS] + [f"ITAE / {reference or 'best'}"]
+    """One Markdown table for all scenarios and controllers: ITAE, its ratio to the best peer (or to
+    ``reference``) and to the oracle floor, steady error, overshoot, saturation, rudder effort (total
+    variation of the rudder over the run, deg) and its ratio, rudder-rate use and the limit-cycle verdict."""
+    rows, label = annotate(rows, reference)
+    cols = [c for c in COLUMNS if any(c[0] in r for r in rows)]
+    head = ["scenario", "controller"] + [h.format(ref=label) for _, h, _ in cols]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    if reference:
-        ref = {r["scenario"]: r["itae_deg_s2"] for r in rows if r["controller"] == reference}
-    else:
-        ref = {}
-        for r in rows:
-            ref[r["scenario"]] = min(ref.get(r["scenario"], float("inf")), r["itae_deg_s2"])
     for r in rows:
-        cells = [r["scenario"], r["controller"]] + [fmt.format(r[key]) for key, _, fmt in COLUMNS]
-        base = ref.get(r["scenario"])
-        cells.append(f"{r['itae_deg_s2'] / base:.3f}" if base else "-")
+        cells = [r["scenario"], str(r["controller"])] + [_cell(r.get(k), fmt) for k, _, fmt in cols]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
+
+
+def verdict(rows: list[dict]) -> str:
+    """Plain sentences per scenario: who has the lowest ITAE, and how ours compares with the best peer."""
+    rows, _ = annotate(rows)
+    peers = best_peers(rows)
+    out = []
+    for scen in dict.fromkeys(r["scenario"] for r in rows):
+        own = [r for r in rows if r["scenario"] == scen and _is_own_row(r)]
+        if not own:
+            continue
+        best = min(own, key=lambda r: r["itae_deg_s2"])
+        ours = [r for r in own if r.get("kind") == OURS_KIND]
+        line = f"- **{scen}**: lowest ITAE {best['itae_deg_s2']:.1f} by {best['controller']}"
+        peer = peers.get(scen)
+        if ours and peer:
+            o = min(ours, key=lambda r: r["itae_deg_s2"])
+            wins = o["itae_deg_s2"] < peer["itae_deg_s2"]
+            effort_ok = o["rudder_tv_deg"] <= peer["rudder_tv_deg"]
+            line += (f"; ours at its best ({o['controller']}) {o['itae_deg_s2']:.1f} with rudder TV "
+                     f"{o['rudder_tv_deg']:.0f} deg vs the best peer ({peer['controller']}) "
+                     f"{peer['itae_deg_s2']:.1f} with {peer['rudder_tv_deg']:.0f} deg: ours "
+                     f"{'WINS' if wins else 'DOES NOT WIN'} on ITAE "
+                     f"({o['itae_deg_s2'] / peer['itae_deg_s2']:.2f}x) and uses "
+                     f"{'no more' if effort_ok else 'MORE'} rudder ({o['rudder_tv_deg'] / peer['rudder_tv_deg']:.2f}x)")
+        lc = [r["controller"] for r in own if r.get("limit_cycle")]
+        if any("limit_cycle" in r for r in own):
+            line += f"; limit-cycling: {', '.join(lc) if lc else 'none'}"
+        out.append(line + ".")
+    return "\n".join(out)
+
+
+def comparison_json(rows: list[dict], reference: str | None = None) -> dict:
+    ann, label = annotate(rows, reference)
+    return {"runs": ann, "ratios_relative_to": label, "floors_deg_s2": _floors(),
+            "best_peer": {k: v["controller"] for k, v in best_peers(ann).items()},
+            "table_markdown": comparison_table(rows, reference), "verdict": verdict(rows)}
+
+
+def comparison_chart(rows: list[dict], path: Path) -> None:
+    """PNG bar chart: ITAE (log scale, oracle floor dashed where known) and rudder travel per scenario."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    rows, _ = annotate(rows)
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    controllers = list(dict.fromkeys(str(r["controller"]) for r in rows))
+    by = {(r["scenario"], str(r["controller"])): r for r in rows}
+    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 1.1 * len(scenarios) * max(1, len(controllers)) / 3), 7.5),
+                             dpi=100, sharex=True)
+    width = 0.8 / max(1, len(controllers))
+    x = np.arange(len(scenarios))
+    cmap = plt.get_cmap("tab20")
+    for ax, key, label in ((axes[0], "itae_deg_s2", "ITAE [deg*s^2]"), (axes[1], "rudder_tv_deg",
+                                                                       "rudder travel (TV) [deg]")):
+        for j, c in enumerate(controllers):
+            vals = [by[(s, c)][key] if (s, c) in by else np.nan for s in scenarios]
+            hatch = "//" if "@" in c else None
+            ax.bar(x - 0.4 + (j + 0.5) * width, vals, width, label=c, color=cmap(j % 20), hatch=hatch,
+                   edgecolor="black", linewidth=0.3)
+        ax.set_yscale("log")
+        ax.set_ylabel(label)
+        ax.grid(True, axis="y", alpha=0.3, which="both")
+    for i, s in enumerate(scenarios):
+        fl = next((by[(s, c)]["floor_itae_deg_s2"] for c in controllers if (s, c) in by), None)
+        if fl:
+            axes[0].hlines(fl, i - 0.45, i + 0.45, colors="black", linestyles="--", linewidth=1)
+    axes[1].set_xticks(x, scenarios)
+    axes[0].set_title("Controllers compared (hatched: tuned on the other scenario; dashed: oracle floor)")
+    axes[0].legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(Path(path), buf.getvalue())

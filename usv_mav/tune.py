@@ -121,8 +121,32 @@ class ItaeObjective:
             ctrl = self.preset.cls(self.preset.params.replace("<tuner>", **values), self.scenario.vehicle)
             itae = run_inprocess(self.scenario, self.preset, ctrl).summary["itae_deg_s2"]
         except (ArithmeticError, ValueError):
-            return PENALTY
-        return itae if math.isfinite(itae) else PENALTY
+            itae = PENALTY
+        if not math.isfinite(itae):
+            itae = PENALTY
+        _count(itae)
+        return itae
+
+
+# Progress shared by the worker processes: evaluations done and best ITAE so far (shared memory, so the
+# bar moves with every evaluation, not only when a start finishes). None when not tuning.
+_DONE = None
+_BEST = None
+
+
+def _init_progress(done, best) -> None:
+    global _DONE, _BEST
+    _DONE, _BEST = done, best
+
+
+def _count(itae: float) -> None:
+    if _DONE is None:
+        return
+    with _DONE.get_lock():
+        _DONE.value += 1
+    with _BEST.get_lock():
+        if itae < _BEST.value:
+            _BEST.value = itae
 
 
 def _start_points(objective: ItaeObjective, starts: int, seed: int) -> list[np.ndarray]:
@@ -142,37 +166,71 @@ def _run_start(job):
 
 def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: int = 4, seed: int = 0,
                 progress: bool = True, jobs: int = 2) -> TuneResult:
-    """Seeded multi-start search; the budget is split evenly over the starts."""
+    """Seeded multi-start search; the budget is split evenly over the starts.
+
+    The result depends only on (preset, scenario, budget, starts, seed): each start is an independent,
+    deterministic Nelder-Mead run, so ``jobs`` (worker processes) changes the wall time, never the gains.
+    """
+    import multiprocessing as mp
+    import time
+
     objective = ItaeObjective(preset, scenario)
     starts = max(1, min(starts, budget))
     per = [budget // starts + (1 if i < budget % starts else 0) for i in range(starts)]
     points = _start_points(objective, starts, seed)
     jobs_list = [(objective, x0, b) for x0, b in zip(points, per)]
-    results = []
+    done, best = mp.Value("l", 0), mp.Value("d", math.inf)
+    t0 = time.monotonic()
+    results: list = [None] * len(jobs_list)
     if jobs > 1 and starts > 1:
-        with ProcessPoolExecutor(max_workers=jobs) as ex:
-            for i, r in enumerate(ex.map(_run_start, jobs_list)):
-                results.append(r)
-                _progress(progress, sum(x[2] for x in results), budget, min(x[1] for x in results))
+        from concurrent.futures import FIRST_COMPLETED, wait
+
+        with ProcessPoolExecutor(max_workers=min(jobs, starts), initializer=_init_progress,
+                                 initargs=(done, best)) as ex:
+            futures = {ex.submit(_run_start, job): i for i, job in enumerate(jobs_list)}
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    results[futures[f]] = f.result()
+                _progress(progress, done.value, budget, best.value, time.monotonic() - t0)
     else:
-        for job in jobs_list:
-            results.append(_run_start(job))
-            _progress(progress, sum(x[2] for x in results), budget, min(x[1] for x in results))
+        _init_progress(done, best)
+        try:
+            for i, job in enumerate(jobs_list):
+                objective_, x0, b = job
+                last = [time.monotonic()]
+
+                def f(x, _o=objective_):
+                    v = _o(x)
+                    now = time.monotonic()
+                    if now - last[0] > 0.5:
+                        last[0] = now
+                        _progress(progress, done.value, budget, best.value, now - t0)
+                    return v
+
+                results[i] = nelder_mead(f, x0, b)
+        finally:
+            _init_progress(None, None)
+    _progress(progress, done.value, budget, best.value, time.monotonic() - t0)
     if progress:
         print(file=sys.stderr)
-    best = min(range(len(results)), key=lambda i: results[i][1])
-    x, v, _ = results[best]
+    i_best = min(range(len(results)), key=lambda i: results[i][1])
+    x, v, _ = results[i_best]
     return TuneResult(objective.params_at(x), v, sum(r[2] for r in results),
                       [{"start": i, "itae_deg_s2": r[1], "evaluations": r[2], **objective.params_at(r[0])}
                        for i, r in enumerate(results)], budget, starts, seed)
 
 
-def _progress(enabled: bool, done: int, total: int, best: float) -> None:
+def _progress(enabled: bool, done: int, total: int, best: float, elapsed_s: float = 0.0) -> None:
     if not enabled:
         return
     width = 30
     filled = int(width * min(done, total) / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} evaluations, best ITAE {best:.2f}")
+    eta = elapsed_s / done * (total - done) if done else math.nan
+    best_txt = f"{best:.2f}" if math.isfinite(best) else "-"
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} evaluations, best ITAE "
+                     f"{best_txt}, {elapsed_s:.0f} s elapsed, ~{eta:.0f} s left ")
     sys.stderr.flush()
 
 
