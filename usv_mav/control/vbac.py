@@ -77,11 +77,16 @@ class VbacController(Controller):
     SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
                "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
                "wn_rad_per_s", "omega_hat", "theta2")
+    # Search bounds for the tuner. On a real servo (rate limit, lag) the observer's damping matters most:
+    # k1 = 1, k2 = 30 is a DOB with zeta = k1 / (2 sqrt k2) = 0.09 that limit-cycles with a 20 deg/s rudder,
+    # so k1 and k2 span both well- and lightly-damped observers; rb_gamma lets the tuner weaken the robust
+    # term (a near-relay when rb_width is small).
     TUNABLES = (
         Tunable("wn_max_rad_s", 0.1, 5.0),
         Tunable("zeta", 0.4, 2.0),
-        Tunable("k1", 0.5, 100.0),
-        Tunable("k2", 5.0, 5000.0),
+        Tunable("k1", 0.1, 100.0),
+        Tunable("k2", 0.5, 5000.0),
+        Tunable("rb_gamma", 1e-3, 10.0),
         Tunable("rb_width", 1e-4, 1.0),
         Tunable("shunt_a", 1.0, 1000.0),
     )
