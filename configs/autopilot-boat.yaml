@@ -1,0 +1,27 @@
+# usv-autopilot on a companion computer wired to the flight controller's TELEM2 port (ArduPilot Rover,
+# SERIAL2_PROTOCOL = 2 (MAVLink 2), SERIAL2_BAUD = 921). Check every value below against the boat before the
+# first run: docs/on-a-boat.md lists what to check and how to stop the autopilot safely.
+description: Companion computer on /dev/ttyAMA0 at 921600 baud, rudder on SERVO1 by DO_SET_SERVO.
+vehicle: /dev/ttyAMA0,921600     # or udpin:0.0.0.0:14551 behind mavlink-router / a UDP telemetry output
+controller: vbac
+vehicle_model: lanxin            # REPRESENTATIVE values: identify your boat's K, T, alpha first
+params_file: /var/lib/usv-autopilot/params.json
+link:
+  sysid: 1
+  compid: 191
+  target_sysid: 1
+  target_compid: 1
+actuator:
+  path: do_set_servo
+  release_on_exit: true
+servo:
+  channel: 1                     # the rudder's SERVOn; its SERVOn_FUNCTION must be 0 or 1 for DO_SET_SERVO
+  pwm_min_us: 1100               # = SERVOn_MIN
+  pwm_trim_us: 1500              # = SERVOn_TRIM (rudder amidships)
+  pwm_max_us: 1900               # = SERVOn_MAX
+  angle_max_deg: 35.0            # measured rudder angle at pwm_max_us
+  reversed: false                # = SERVOn_REVERSED
+autopilot:
+  start_mode: AUTO
+  start_armed: true
+  target_course_deg: 10.0

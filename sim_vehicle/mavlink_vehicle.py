@@ -1,0 +1,485 @@
+"""``sim-vehicle``: the simulated boat behind a MAVLink 2 link, behaving like a flight controller on a
+rudder-steered boat (ArduPilot Rover in a boat frame, as far as an autopilot on the other end can tell).
+
+It sends HEARTBEAT (1 Hz, MAV_TYPE_SURFACE_BOAT), ATTITUDE once per control period (yaw and yawspeed from
+the plant, ``time_boot_ms`` = simulated time), GLOBAL_POSITION_INT (position integrated from a constant surge
+speed along the true course, ``hdg`` in centidegrees), VFR_HUD and SYS_STATUS at a few Hz and
+SERVO_OUTPUT_RAW with the PWM the rudder servo is driven with. It takes the rudder as
+
+* COMMAND_LONG MAV_CMD_DO_SET_SERVO (param1 = servo channel, param2 = PWM in us, a float), answered with
+  COMMAND_ACK: ACCEPTED, or DENIED for another channel or a PWM outside the configured range;
+* RC_CHANNELS_OVERRIDE on the configured channel: UINT16_MAX ignores the field (channels 1-8; 0 too for
+  9-18), 0 releases the channel (1-8; UINT16_MAX - 1 for 9-18), which centres the rudder.
+
+Without a rudder command for ``servo_timeout_s`` of vehicle time the rudder goes to neutral, as a servo
+failsafe does. Two clocks:
+
+``--realtime``  one control period per wall-clock period (a boat);
+``--lockstep``  the plant advances one period as soon as the command answering the last ATTITUDE has arrived,
+                or after ``lockstep_wait_s`` of wall time with the last command held: deterministic and fast.
+
+The vehicle's time starts at 0 when the first message from a peer arrives (``wait_for_peer``), so a run
+does not depend on how long the other end took to start. ``--trace`` writes one CSV row per control period
+(the plant's truth and the command applied over that period), ``--stats`` a JSON summary at exit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import select
+import signal
+import sys
+import time
+from pathlib import Path
+
+from usv_mav.errors import ConfigError, UsageError, UsvError
+from usv_mav.params import Param, ParamTable, deg
+from usv_mav.service_params import SERVO_PARAMS, ServoMap, parse_set
+from usv_mav.units import rad_to_deg, wrap_2pi
+
+SIM_VEHICLE_PARAMS = ParamTable("sim vehicle", [
+    Param("sysid", "SIMV_SYSID", 1, 1, 255, "-", "MAVLink system id of the simulated flight controller.",
+          kind="int"),
+    Param("compid", "SIMV_COMPID", 1, 1, 255, "-", "MAVLink component id (1 = MAV_COMP_ID_AUTOPILOT1).",
+          kind="int"),
+    Param("heartbeat_hz", "SIMV_HB_HZ", 1.0, 0.1, 50.0, "Hz", "HEARTBEAT rate (vehicle time)."),
+    Param("telemetry_hz", "SIMV_TLM_HZ", 4.0, 0.1, 50.0, "Hz",
+          "Rate of GLOBAL_POSITION_INT, VFR_HUD and SYS_STATUS (vehicle time)."),
+    Param("servo_output_hz", "SIMV_SRV_HZ", 10.0, 0.1, 1000.0, "Hz", "SERVO_OUTPUT_RAW rate (vehicle time)."),
+    Param("surge_speed_m_s", "SIMV_SURGE", 2.0, 0.0, 30.0, "m/s",
+          "Constant surge speed along the course, for GLOBAL_POSITION_INT and VFR_HUD."),
+    deg("home_lat_deg", "SIMV_LAT", 38.87, -89.0, 89.0, "deg", "Latitude of the start position."),
+    deg("home_lon_deg", "SIMV_LON", 121.6, -180.0, 180.0, "deg", "Longitude of the start position."),
+    Param("servo_timeout_s", "SIMV_SRV_TOUT", 1.0, 0.02, 60.0, "s",
+          "Vehicle time without a rudder command after which the rudder returns to neutral (servo failsafe)."),
+    Param("clock", "SIMV_CLOCK", "realtime", None, None, "-",
+          "realtime: paced by the wall clock; lockstep: one period per answered ATTITUDE.",
+          kind="choice", choices=("realtime", "lockstep")),
+    Param("lockstep_wait_s", "SIMV_LS_WAIT", 0.5, 0.001, 60.0, "s",
+          "Lockstep: wall time to wait for the command answering an ATTITUDE before stepping with the last "
+          "command held."),
+    Param("wait_for_peer", "SIMV_WAIT_PEER", True, None, None, "-",
+          "Hold the vehicle's time at 0 (sending HEARTBEATs) until a message from a peer arrives.", kind="bool"),
+    Param("peer_timeout_s", "SIMV_PEER_TOUT", 0.0, 0.0, 86400.0, "s",
+          "Give up when no peer was heard within this wall time at start; 0 = wait for ever."),
+], doc="The simulated flight controller (sim-vehicle): identity, message rates, surge speed, servo failsafe "
+       "and clock. Its rudder servo is configured by the servo table.")
+
+PROG = "sim-vehicle"
+M = None  # the pymavlink dialect module, bound in MavlinkVehicle.__init__ (keeps --help fast)
+
+TRACE_COLUMNS = ("t_ms", "t_s", "course_rad", "yaw_rate_rad_s", "rudder_rad", "rudder_cmd_rad", "d_rad_s2",
+                 "lumped_d_rad_s2", "cmd_rx", "timeout", "failsafe")
+
+
+class _Stop(Exception):
+    pass
+
+
+class MavlinkVehicle:
+    """CourseEnv + MAVLink endpoints. ``run(duration_s)`` steps the boat until the duration or a stop."""
+
+    def __init__(self, scenario, sim, servo, out_urls: list[str], trace_path: Path | None = None,
+                 watch_fds: tuple[int, ...] = ()) -> None:
+        global M
+        from usv_mav import mavlink_link
+
+        from .env import CourseEnv
+
+        M = mavlink_link.mavlink
+        self.warn = mavlink_link.Warner(PROG)
+        self.scenario = scenario
+        self.sim = sim
+        self.servo = ServoMap(servo, "servo")
+        run = scenario.run
+        self.rate_hz = run.control_rate_hz
+        self.dt = 1.0 / self.rate_hz
+        self.env = CourseEnv(scenario.vehicle, scenario.plant, scenario.make_disturbance(), self.dt)
+        self.links = [mavlink_link.Link(u, sim.sysid, sim.compid, "--out") for u in out_urls]
+        self.lockstep = sim.clock == "lockstep"
+        self.trace_path = trace_path
+        self._trace = None
+        self.watch_fds = tuple(watch_fds)  # stdin watchdog: EOF stops the vehicle
+        self._wake_r = None
+
+        def every(hz: float) -> int:
+            return max(1, int(round(self.rate_hz / hz)))
+
+        self.n_hb, self.n_tlm, self.n_srv = every(sim.heartbeat_hz), every(sim.telemetry_hz), every(sim.servo_output_hz)
+        self.stop_requested = False
+        # counters
+        self.k = 0
+        self.peer_seen = False
+        self.answered = False
+        self.cmd_rx_step = False
+        self.timeouts = 0
+        self.failsafes = 0
+        self.accepted = 0
+        self.denied = 0
+        self.overrides = 0
+        self.releases = 0
+        self.unsupported = 0
+        self.wall_run_s = 0.0
+
+    # -- setup ----------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        run = self.scenario.run
+        self.obs, self.info = self.env.reset(seed=run.seed, course_rad=run.initial_course_rad)
+        self.k = 0
+        self.rudder_cmd_rad = 0.0
+        self.last_cmd_t: float | None = None
+        self.failsafe = False
+        self.north_m = 0.0
+        self.east_m = 0.0
+
+    def install_signal_handlers(self) -> None:
+        """SIGTERM/SIGINT stop the loop at the next message or period (a wake-up pipe interrupts select)."""
+        r, w = os.pipe()
+        os.set_blocking(r, False)
+        os.set_blocking(w, False)
+        signal.set_wakeup_fd(w)
+        self._wake_r = r
+
+        def handler(signum, frame):
+            self.stop_requested = True
+
+        signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGINT, handler)
+
+    # -- telemetry ------------------------------------------------------------------------------------
+    def _send_all(self, msg) -> None:
+        for link in self.links:
+            link.send(msg)
+
+    def _heartbeat(self):
+        return M.MAVLink_heartbeat_message(
+            M.MAV_TYPE_SURFACE_BOAT, M.MAV_AUTOPILOT_GENERIC,
+            M.MAV_MODE_FLAG_SAFETY_ARMED | M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 0, M.MAV_STATE_ACTIVE, 3)
+
+    def _emit(self) -> None:
+        k, obs, U = self.k, self.obs, self.sim.surge_speed_m_s
+        t_ms = int(round(obs.t_s * 1000.0))
+        self._send_all(M.MAVLink_attitude_message(t_ms, 0.0, 0.0, obs.course_rad, 0.0, 0.0, obs.yaw_rate_rad_s))
+        if k % self.n_hb == 0:
+            self._send_all(self._heartbeat())
+        if k % self.n_tlm == 0:
+            psi = self.info["course_rad"]
+            lat0 = self.sim.home_lat_rad
+            R = 6378137.0
+            lat = rad_to_deg(lat0 + self.north_m / R)
+            lon = rad_to_deg(self.sim.home_lon_rad + self.east_m / (R * math.cos(lat0)))
+            hdg_deg = rad_to_deg(wrap_2pi(obs.course_rad))
+            hdg_cdeg = int(round(hdg_deg * 100.0)) % 36000
+            vx, vy = U * math.cos(psi), U * math.sin(psi)
+            self._send_all(M.MAVLink_global_position_int_message(
+                t_ms, int(round(lat * 1e7)), int(round(lon * 1e7)), 0, 0,
+                int(round(vx * 100.0)), int(round(vy * 100.0)), 0, hdg_cdeg))
+            self._send_all(M.MAVLink_vfr_hud_message(U, U, int(hdg_deg) % 360, 0, 0.0, 0.0))
+            sensors = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+                       | M.MAV_SYS_STATUS_SENSOR_GPS)
+            self._send_all(M.MAVLink_sys_status_message(sensors, sensors, sensors, 0, 12600, -1, -1,
+                                                        0, 0, 0, 0, 0, 0, 0, 0, 0))
+        if k % self.n_srv == 0:
+            self._send_all(self._servo_output_raw(t_ms))
+
+    def _servo_output_raw(self, t_ms: int):
+        raw = [0] * 16
+        raw[self.servo.channel - 1] = int(round(self.servo.to_pwm(self.rudder_cmd_rad)))
+        return M.MAVLink_servo_output_raw_message(t_ms * 1000, 0, *raw)
+
+    # -- commands -------------------------------------------------------------------------------------
+    def _for_me(self, msg) -> bool:
+        return msg.target_system in (0, self.sim.sysid) and msg.target_component in (0, self.sim.compid)
+
+    def _apply(self, rudder_rad: float) -> None:
+        self.rudder_cmd_rad = rudder_rad
+        self.last_cmd_t = self.obs.t_s
+        self.failsafe = False
+        self.cmd_rx_step = True
+        self.answered = True
+
+    def _handle(self, msg, link) -> None:
+        self.peer_seen = True
+        t = msg.get_type()
+        if t == "COMMAND_LONG":
+            if not self._for_me(msg):
+                return
+            if msg.command != M.MAV_CMD_DO_SET_SERVO:
+                self.unsupported += 1
+                link.send(M.MAVLink_command_ack_message(msg.command, M.MAV_RESULT_UNSUPPORTED, 0, 0,
+                                                        msg.get_srcSystem(), msg.get_srcComponent()))
+                return
+            ch, pwm = msg.param1, msg.param2
+            if ch == self.servo.channel and self.servo.in_range(pwm):
+                self.accepted += 1
+                self._apply(self.servo.to_rudder(pwm))
+                result = M.MAV_RESULT_ACCEPTED
+            else:
+                self.denied += 1
+                self.answered = True
+                result = M.MAV_RESULT_DENIED
+                if ch != self.servo.channel:
+                    self.warn("channel", f"DO_SET_SERVO channel = {ch:g}: DENIED; the rudder is on channel "
+                                         f"{self.servo.channel}")
+                else:
+                    self.warn("pwm", f"DO_SET_SERVO pwm = {pwm:g}: DENIED; expected {self.servo.allowed()}")
+            link.send(M.MAVLink_command_ack_message(M.MAV_CMD_DO_SET_SERVO, result, 0, 0,
+                                                    msg.get_srcSystem(), msg.get_srcComponent()))
+        elif t == "RC_CHANNELS_OVERRIDE":
+            if not self._for_me(msg):
+                return
+            ch = self.servo.channel
+            v = getattr(msg, f"chan{ch}_raw")
+            if ch <= 8:
+                ignore, release = v == 65535, v == 0
+            else:
+                ignore, release = v in (0, 65535), v == 65534
+            if ignore:
+                return
+            self.overrides += 1
+            if release:
+                self.releases += 1
+                self._apply(0.0)
+                self.last_cmd_t = None  # released: no command to time out
+            elif self.servo.in_range(float(v)):
+                self._apply(self.servo.to_rudder(float(v)))
+            else:
+                self.answered = True
+                self.warn("rc", f"RC_CHANNELS_OVERRIDE chan{ch}_raw = {v}: ignored; expected "
+                                f"{self.servo.allowed()}, 0 (release) or 65535 (no change)")
+
+    # -- waiting --------------------------------------------------------------------------------------
+    def _poll(self, timeout_s: float) -> None:
+        fds = [lk.fd for lk in self.links]
+        extra = list(self.watch_fds)
+        if self._wake_r is not None:
+            extra.append(self._wake_r)
+        try:
+            ready, _, _ = select.select(fds + extra, [], [], max(0.0, timeout_s))
+        except InterruptedError:
+            ready = []
+        for fd in ready:
+            if fd in self.watch_fds:
+                try:
+                    if not os.read(fd, 4096):
+                        self.stop_requested = True
+                except OSError:
+                    self.stop_requested = True
+            elif fd == self._wake_r:
+                try:
+                    os.read(fd, 512)
+                except OSError:
+                    pass
+        for link in self.links:
+            if link.fd in ready:
+                for msg in link.poll(256):
+                    self._handle(msg, link)
+        if self.stop_requested:
+            raise _Stop()
+
+    def _wait_for_peer(self) -> None:
+        sim = self.sim
+        deadline = time.monotonic() + sim.peer_timeout_s if sim.peer_timeout_s > 0 else math.inf
+        while not self.peer_seen:
+            self._send_all(self._heartbeat())
+            self._poll(min(0.1, max(0.0, deadline - time.monotonic())))
+            if time.monotonic() >= deadline and not self.peer_seen:
+                raise UsvError(f"no peer heard on {', '.join(lk.url for lk in self.links)} within "
+                               f"{sim.peer_timeout_s:g} s")
+
+    def _wait_answer(self) -> bool:
+        self.answered = False
+        deadline = time.monotonic() + self.sim.lockstep_wait_s
+        while not self.answered:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                self.timeouts += 1
+                return False
+            self._poll(remaining)
+        return True
+
+    def _wait_until(self, deadline: float) -> None:
+        while True:
+            remaining = deadline - time.monotonic()
+            self._poll(remaining)
+            if remaining <= 0.0:
+                return
+
+    # -- the loop -------------------------------------------------------------------------------------
+    def _row(self, timeout: bool) -> None:
+        if self._trace is None:
+            return
+        i = self.info
+        self._trace.write(f"{int(round(i['t_s'] * 1000.0))},{i['t_s']!r},{i['course_rad']!r},"
+                          f"{i['yaw_rate_rad_s']!r},{i['rudder_rad']!r},{self.rudder_cmd_rad!r},"
+                          f"{i['d_rad_s2']!r},{i['lumped_d_rad_s2']!r},{int(self.cmd_rx_step)},{int(timeout)},"
+                          f"{int(self.failsafe)}\n")
+
+    def run(self, duration_s: float) -> None:
+        """Step until ``duration_s`` of vehicle time (0: until stopped). Raises _Stop when stopped."""
+        self.reset()
+        if self.trace_path is not None:
+            self.trace_path.parent.mkdir(parents=True, exist_ok=True)
+            self._trace = open(self.trace_path, "w", buffering=1 << 16)
+            self._trace.write(",".join(TRACE_COLUMNS) + "\n")
+        n_total = int(round(duration_s * self.rate_hz)) if duration_s > 0 else None
+        if self.sim.wait_for_peer:
+            self._wait_for_peer()
+        wall0 = time.monotonic()
+        timeout_steps = self.sim.servo_timeout_s - 1e-9
+        try:
+            while n_total is None or self.k < n_total:
+                self.cmd_rx_step = False
+                self._emit()
+                timed_out = False
+                if self.lockstep:
+                    timed_out = not self._wait_answer()
+                else:
+                    self._wait_until(wall0 + (self.k + 1) * self.dt)
+                if (self.last_cmd_t is not None and not self.failsafe
+                        and self.obs.t_s - self.last_cmd_t >= timeout_steps):
+                    self.failsafe = True
+                    self.failsafes += 1
+                    self.rudder_cmd_rad = 0.0
+                    self.warn("failsafe", f"no rudder command for {self.sim.servo_timeout_s:g} s at "
+                                          f"t = {self.obs.t_s:.2f} s: rudder to neutral")
+                self._row(timed_out)
+                self.obs, self.info = self.env.step(self.rudder_cmd_rad)
+                psi, U = self.info["course_rad"], self.sim.surge_speed_m_s
+                self.north_m += U * math.cos(psi) * self.dt
+                self.east_m += U * math.sin(psi) * self.dt
+                self.k += 1
+        finally:
+            self.wall_run_s = time.monotonic() - wall0
+            self.cmd_rx_step = False
+            self._row(False)  # the final state, with the command held (as the in-process run records it)
+            if self._trace is not None:
+                self._trace.close()
+                self._trace = None
+
+    def stats(self) -> dict:
+        sent: dict[str, int] = {}
+        received: dict[str, int] = {}
+        for lk in self.links:
+            for d, src in ((sent, lk.sent), (received, lk.received)):
+                for t, n in src.items():
+                    d[t] = d.get(t, 0) + n
+        sim_s = self.k * self.dt
+        return {"clock": self.sim.clock, "rate_hz": self.rate_hz, "steps": self.k, "sim_s": sim_s,
+                "wall_s": self.wall_run_s, "realtime_factor": sim_s / self.wall_run_s if self.wall_run_s > 0 else 0.0,
+                "lockstep_timeouts": self.timeouts, "failsafes": self.failsafes,
+                "do_set_servo_accepted": self.accepted, "do_set_servo_denied": self.denied,
+                "rc_overrides": self.overrides, "rc_releases": self.releases,
+                "commands_unsupported": self.unsupported, "sent": sent, "received": received,
+                "bad_packets": sum(lk.bad for lk in self.links), "warnings": dict(self.warn.counts)}
+
+    def close(self) -> None:
+        for lk in self.links:
+            lk.close()
+
+
+# -- configuration ------------------------------------------------------------------------------------
+def load_settings(config: Path | None, sets: list[str]):
+    """(sim vehicle ParamSet, servo ParamSet) from the defaults, an optional YAML file and --set items."""
+    from usv_mav.config import load_yaml
+
+    data: dict = {}
+    src = "<defaults>"
+    if config is not None:
+        src = str(config)
+        data = load_yaml(Path(config)) or {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"{src}: expected a mapping with keys sim_vehicle, servo")
+        for key in data:
+            if key not in ("sim_vehicle", "servo", "description"):
+                raise ConfigError(f"{src}: unknown key {key!r}; allowed: sim_vehicle, servo, description")
+    tables = {"sim_vehicle": SIM_VEHICLE_PARAMS, "servo": SERVO_PARAMS}
+    over = parse_set(sets, tables)
+    sim = SIM_VEHICLE_PARAMS.parse(data.get("sim_vehicle"), f"{src}: sim_vehicle")
+    sim = SIM_VEHICLE_PARAMS.parse(over["sim_vehicle"], "--set", base=sim.edge)
+    servo = SERVO_PARAMS.parse(data.get("servo"), f"{src}: servo")
+    servo = SERVO_PARAMS.parse(over["servo"], "--set", base=servo.edge)
+    ServoMap(servo, f"{src}: servo")
+    return sim, servo
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, no usage dump
+        raise UsageError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="The simulated boat as a MAVLink 2 vehicle (a flight controller on a "
+                                       "rudder-steered boat).")
+    p.add_argument("--scenario", default="weak", help="scenario name or YAML path: plant, disturbance, seed, "
+                   "initial course, duration and control rate (default: weak)")
+    p.add_argument("--out", action="append", default=None, metavar="URL",
+                   help="pymavlink URL to talk on; repeat for several (default: udpout:127.0.0.1:14551)")
+    clock = p.add_mutually_exclusive_group()
+    clock.add_argument("--realtime", dest="clock", action="store_const", const="realtime",
+                       help="pace by the wall clock (the default unless the config says otherwise)")
+    clock.add_argument("--lockstep", dest="clock", action="store_const", const="lockstep",
+                       help="advance one period per answered ATTITUDE (deterministic, fast)")
+    p.add_argument("--duration", type=float, default=None, help="vehicle seconds to run; 0 = until stopped "
+                   "(default: the scenario's duration)")
+    p.add_argument("--rate", type=float, default=None, help="ATTITUDE rate = control rate [Hz] (default: the "
+                   "scenario's, 50)")
+    p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--config", type=Path, default=None, help="YAML with sim_vehicle: and servo: parameters")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one parameter, e.g. --set servo_timeout_s=0.5 --set servo.channel=3")
+    p.add_argument("--trace", type=Path, default=None, help="write one CSV row per control period here")
+    p.add_argument("--stats", type=Path, default=None, help="write a JSON summary here at exit")
+    p.add_argument("--exit-on-stdin-eof", action="store_true",
+                   help="stop when standard input closes (for a parent process that may die)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        from usv_mav import config
+
+        scenario = config.load_scenario(args.scenario)
+        over = {}
+        for key, value, lo in (("duration_s", args.duration, 0.0), ("control_rate_hz", args.rate, 1.0),
+                               ("seed", args.seed, 0)):
+            if value is not None:
+                over[key] = value
+        if over:
+            scenario = scenario.with_overrides(**over)
+        sets = list(args.set)
+        if args.clock:
+            sets.append(f"clock={args.clock}")
+        sim, servo = load_settings(args.config, sets)
+        outs = args.out or ["udpout:127.0.0.1:14551"]
+        watch = (sys.stdin.fileno(),) if args.exit_on_stdin_eof else ()
+        vehicle = MavlinkVehicle(scenario, sim, servo, outs, args.trace, watch)
+    except UsvError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    vehicle.install_signal_handlers()
+    print(f"{PROG}: {scenario.name}, {sim.clock} at {vehicle.rate_hz:g} Hz, sysid {sim.sysid}/{sim.compid}, "
+          f"rudder on servo {servo.channel}, talking on {', '.join(outs)}", file=sys.stderr, flush=True)
+    rc = 0
+    try:
+        vehicle.run(scenario.run.duration_s)
+    except (_Stop, KeyboardInterrupt):
+        pass
+    except UsvError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        rc = 2
+    finally:
+        if args.stats is not None:
+            from usv_mav.report import write_json
+
+            write_json(args.stats, vehicle.stats())
+        vehicle.close()
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())

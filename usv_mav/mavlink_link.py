@@ -1,0 +1,188 @@
+"""One MAVLink 2 endpoint given by a pymavlink URL, with bounded polling and an optional telemetry log.
+
+Shared by the autopilot service and the simulated vehicle. pymavlink's ``mavutil.mavlink_connection`` opens
+the transport (``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``, ``tcpin:HOST:PORT`` or a
+serial device ``/dev/ttyACM0[,BAUD]``); messages are encoded and decoded with the MAVLink 2 ``ardupilotmega``
+dialect (a superset of ``common``). Received bytes are parsed straight from the transport
+(``MAVLink.parse_buffer``) instead of through ``mavfile.recv_msg``, which keeps the per-message cost low and
+lets one poll handle at most a given number of messages.
+
+The ``.tlog`` written by :class:`Tlog` is the format QGroundControl, MAVProxy and pymavlink's
+``mavlogdump.py`` read: each packet preceded by its wall-clock time as a big-endian 64-bit count of
+microseconds since 1970. It holds both directions: what this endpoint received and what it sent.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import re
+import socket
+import struct
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("MAVLINK20", "1")  # pymavlink picks the wire protocol at import time
+
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+from .errors import PortInUseError, UsageError  # noqa: E402
+
+URL_FORMS = ("udpin:HOST:PORT", "udpout:HOST:PORT", "tcp:HOST:PORT", "tcpin:HOST:PORT", "/dev/DEVICE[,BAUD]")
+_NET = re.compile(r"^(udpin|udpout|tcp|tcpin):([^:\s]+):(\d+)$")
+UDP_MAX = 65535
+
+
+def parse_url(url: str, what: str) -> tuple[str, str, int]:
+    """Validate a pymavlink URL; returns (kind, host_or_device, port_or_baud). One-line UsageError if bad."""
+    if not isinstance(url, str) or not url:
+        raise UsageError(f"{what} = {url!r}: expected a pymavlink URL: {', '.join(URL_FORMS)}")
+    m = _NET.match(url)
+    if m:
+        port = int(m.group(3))
+        if not 1 <= port <= 65535:
+            raise UsageError(f"{what} = {url!r}: port {port} is not in [1, 65535]")
+        return m.group(1), m.group(2), port
+    if url.startswith("/dev/") or url.startswith("COM"):
+        dev, _, baud = url.partition(",")
+        if baud and not (baud.isdigit() and int(baud) > 0):
+            raise UsageError(f"{what} = {url!r}: baud {baud!r} is not a positive integer")
+        return "serial", dev, int(baud) if baud else 115200
+    raise UsageError(f"{what} = {url!r}: expected a pymavlink URL: {', '.join(URL_FORMS)}")
+
+
+def check_udp_free(host: str, port: int, what: str) -> None:
+    """Raise PortInUseError when ``host:port`` cannot be bound (pymavlink binds with SO_REUSEADDR, which on
+    Linux lets a second listener share a port silently; this probe binds without it)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind((host, port))
+    except OSError as exc:
+        if exc.errno == errno.EADDRINUSE:
+            raise PortInUseError(f"{what}: UDP port {port} on {host} is already in use (another usv-autopilot, "
+                                 f"sim-vehicle or ground station?); choose another port") from None
+        raise UsageError(f"{what}: cannot bind UDP {host}:{port}: {exc.strerror or exc}") from None
+    finally:
+        s.close()
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port that is free now (bind to port 0 and read it back)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+    finally:
+        s.close()
+
+
+class Tlog:
+    """Append-only telemetry log: [uint64 big-endian usec since epoch][MAVLink packet] per message."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._f = open(self.path, "wb", buffering=1 << 16)
+        self._pack = struct.Struct(">Q").pack
+
+    def write(self, packet: bytes) -> None:
+        self._f.write(self._pack(int(time.time() * 1e6)) + packet)
+
+    def close(self) -> None:
+        try:
+            self._f.flush()
+            self._f.close()
+        except OSError:
+            pass
+
+
+class Link:
+    """A MAVLink 2 endpoint: ``poll(budget)`` returns decoded messages, ``send(msg)`` encodes and writes."""
+
+    def __init__(self, url: str, sysid: int, compid: int, what: str = "endpoint", tlog: Tlog | None = None) -> None:
+        kind, host, port = parse_url(url, what)
+        if kind == "udpin":
+            check_udp_free(host, port, f"{what} = {url!r}")
+        self.url = url
+        self.kind = kind
+        try:
+            if kind == "serial":
+                self.conn = mavutil.mavlink_connection(host, baud=port, source_system=sysid, source_component=compid)
+            else:
+                self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=compid)
+        except (OSError, ValueError) as exc:  # serial port missing, host not resolvable, TCP refused
+            raise UsageError(f"{what} = {url!r}: cannot open: {getattr(exc, 'strerror', None) or exc}") from None
+        except Exception as exc:  # pyserial's SerialException is not an OSError
+            raise UsageError(f"{what} = {url!r}: cannot open: {exc}") from None
+        # Our own MAVLink 2 codec, whatever dialect/protocol mavutil was imported with.
+        self.mav = mavlink.MAVLink(self.conn, srcSystem=sysid, srcComponent=compid)
+        self.mav.robust_parsing = True
+        self.conn.mav = self.mav
+        self.fd = self.conn.fd
+        self.tlog = tlog
+        self.sent: dict[str, int] = {}
+        self.received: dict[str, int] = {}
+        self.bad = 0
+        self.last_rx_mono: float | None = None
+
+    def poll(self, budget: int) -> list:
+        """Read what is available now and decode at most about ``budget`` messages (never blocks)."""
+        out: list = []
+        recv = self.conn.recv
+        for _ in range(budget):
+            try:
+                data = recv() if self.kind in ("udpin", "udpout") else recv(512)
+            except OSError:
+                break
+            if not data:
+                break
+            msgs = self.mav.parse_buffer(data)
+            if not msgs:
+                continue
+            for m in msgs:
+                t = m.get_type()
+                if t == "BAD_DATA":
+                    self.bad += 1
+                    continue
+                self.received[t] = self.received.get(t, 0) + 1
+                if self.tlog is not None:
+                    self.tlog.write(bytes(m.get_msgbuf()))
+                out.append(m)
+        if out:
+            self.last_rx_mono = time.monotonic()
+        return out
+
+    def send(self, msg) -> None:
+        self.mav.send(msg)
+        t = msg.get_type()
+        self.sent[t] = self.sent.get(t, 0) + 1
+        if self.tlog is not None:
+            self.tlog.write(bytes(msg.get_msgbuf()))
+
+    def close(self) -> None:
+        try:
+            self.conn.close()
+        except Exception:
+            pass
+
+
+class Warner:
+    """One line per kind of problem on stderr, at most every ``every_s`` seconds (bad MAVLink input must not
+    flood the log, nor stop the loop)."""
+
+    def __init__(self, prog: str, every_s: float = 5.0) -> None:
+        self.prog = prog
+        self.every_s = every_s
+        self._last: dict[str, float] = {}
+        self.counts: dict[str, int] = {}
+
+    def __call__(self, key: str, line: str) -> None:
+        self.counts[key] = self.counts.get(key, 0) + 1
+        now = time.monotonic()
+        if now - self._last.get(key, -1e9) >= self.every_s:
+            self._last[key] = now
+            n = self.counts[key]
+            more = f" ({n} so far)" if n > 1 else ""
+            print(f"{self.prog}: warning: {line}{more}", file=sys.stderr, flush=True)
