@@ -50,21 +50,26 @@ Counters (per direction, :meth:`Relay.stats`) add up exactly; :func:`unaccounted
 
 from __future__ import annotations
 
+import argparse
 import errno
 import heapq
+import json
 import math
 import random
 import re
 import select
+import signal
 import socket
+import sys
 import threading
 import time
 from collections import deque
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from .errors import ConfigError, LinkFaultsError, PortInUseError, UsageError
-from .params import Param, ParamSet, ParamTable
+from .errors import ConfigError, LinkFaultsError, PortInUseError, UsageError, UsvError
+from .params import Param, ParamSet, ParamTable, markdown
 
 DIRECTIONS = ("up", "down")
 
@@ -450,6 +455,7 @@ class Relay:
         self._thread: threading.Thread | None = None
         self._closed = False
         self.t0: float | None = None  # time.monotonic() at start
+        self._t_stop: float | None = None
         self.errors = 0  # unexpected exceptions caught in the loop (should stay 0)
         self._trace: deque | None = deque(maxlen=trace) if trace else None
 
@@ -502,6 +508,7 @@ class Relay:
                     d.holds.clear()
                 self._heap.clear()
                 self._closed = True
+                self._t_stop = time.monotonic()
                 self._cond.notify_all()
             for s in (self._a, self._b, self._wake_r, self._wake_w):
                 try:
@@ -523,7 +530,8 @@ class Relay:
     # -- observation --------------------------------------------------------------------------------------
     def _snapshot(self) -> dict:
         out: dict[str, Any] = {d.name: dict(d.c) for d in self._dirs}
-        out["uptime_s"] = 0.0 if self.t0 is None else time.monotonic() - self.t0
+        end = self._t_stop if self._t_stop is not None else time.monotonic()
+        out["uptime_s"] = 0.0 if self.t0 is None else end - self.t0
         out["errors"] = self.errors
         return out
 
@@ -704,3 +712,104 @@ class Relay:
 def relay_from_spec(listen: Any, target: Any, spec: str | None, **kw: Any) -> Relay:
     """Convenience for ``usv-sitl run --link-faults SPEC``: parse (one-line error), bind, not yet started."""
     return Relay(listen, target, parse_spec(spec, "--link-faults"), **kw)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Command line (tools/link_faults.py)
+# ---------------------------------------------------------------------------------------------------------
+CLI_DOC = """Run the fault-injection UDP relay between two MAVLink endpoints (see docs/reliability.md).
+
+    python tools/link_faults.py --listen 127.0.0.1:14551 --target 127.0.0.1:14550 \\
+        --faults 'loss=0.2,delay_ms=20,jitter_ms=10,outage=5-7,seed=3' --duration 30
+
+The client sends to --listen, the relay forwards to --target and relays the replies back ("up" = client to
+target, "down" = back). Counters go to stderr every --stats-every seconds and, as JSON, to stdout (or --json
+FILE) when the relay stops (at --duration, Ctrl-C or SIGTERM). A bad option or fault spec ends with one line
+``link_faults: error: ...`` and exit status 2.
+"""
+
+PROG = "link_faults"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, like the project's other entry points
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description=CLI_DOC.split("\n\n")[0],
+                formatter_class=argparse.RawDescriptionHelpFormatter, epilog=CLI_DOC)
+    p.add_argument("--listen", help="[HOST:]PORT the client sends to (HOST defaults to 127.0.0.1)")
+    p.add_argument("--target", help="HOST:PORT the relay forwards to; omit to learn it from the first datagram "
+                                    "received on --target-bind (for a udpout: target)")
+    p.add_argument("--target-bind", default=None, help="local HOST:PORT of the target-side socket "
+                                                       "(default: an ephemeral port)")
+    p.add_argument("--faults", default="", metavar="SPEC",
+                   help="fault spec, e.g. 'loss=0.2,up.delay_ms=20,jitter_ms=10,outage=5-7,seed=3'")
+    p.add_argument("--duration", type=float, default=0.0, help="seconds to run (0: until Ctrl-C)")
+    p.add_argument("--stats-every", type=float, default=5.0, help="seconds between stderr counter lines "
+                                                                  "(0: never)")
+    p.add_argument("--json", default=None, metavar="FILE", help="write the final counters here instead of stdout")
+    p.add_argument("--list-faults", action="store_true", help="print the fault keys (units, ranges) and exit")
+    return p
+
+
+def _line(stats: dict) -> str:
+    parts = []
+    for d in ("up", "down"):
+        c = stats[d]
+        parts.append(f"{d}: rx {c['received']} fwd {c['forwarded']} loss {c['dropped_loss']} "
+                     f"outage {c['dropped_outage']} dup {c['duplicated']} reord {c['reordered']} "
+                     f"corrupt {c['corrupted']} pending {c['pending']}")
+    return f"{PROG}: t={stats['uptime_s']:.1f}s " + " | ".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.list_faults:
+        md = markdown([TABLE])
+        print(md[md.index("## "):])  # the table only, without the generated-file header
+        return 0
+    try:
+        if not args.listen:
+            raise UsageError("--listen is required (the [HOST:]PORT the client sends to)")
+        if not args.target and not args.target_bind:
+            raise UsageError("give --target HOST:PORT, or --target-bind HOST:PORT to learn a udpout: target")
+        if args.duration < 0 or args.stats_every < 0:
+            raise UsageError("--duration and --stats-every must be >= 0")
+        spec = parse_spec(args.faults, "--faults")
+        relay = Relay(args.listen, args.target, spec, target_bind=args.target_bind)
+    except UsvError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    done = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: done.set())
+    host, port = relay.address
+    print(f"{PROG}: listening on {host}:{port}, forwarding to "
+          f"{'%s:%d' % relay.target if relay.target else 'the last sender to %s:%d' % relay.target_side_address}"
+          f", faults: {spec}", file=sys.stderr, flush=True)
+    relay.start()
+    t_end = time.monotonic() + args.duration if args.duration > 0 else None
+    next_line = time.monotonic() + args.stats_every if args.stats_every > 0 else None
+    while not done.is_set():
+        now = time.monotonic()
+        waits = [t - now for t in (t_end, next_line) if t is not None]
+        done.wait(max(0.0, min(waits + [0.5])))  # short waits: signals are handled between them
+        now = time.monotonic()
+        if t_end is not None and now >= t_end:
+            break
+        if next_line is not None and now >= next_line:
+            print(_line(relay.stats()), file=sys.stderr, flush=True)
+            next_line += args.stats_every
+    stats = relay.stop()
+    stats["spec"] = spec.to_spec()
+    stats["unaccounted"] = {d: unaccounted(stats[d]) for d in ("up", "down")}
+    text = json.dumps(stats, indent=2)
+    if args.json:
+        Path(args.json).write_text(text + "\n")
+    else:
+        print(text)
+    print(_line(stats), file=sys.stderr)
+    return 0
