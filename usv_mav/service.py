@@ -404,6 +404,12 @@ class Service:
             self.poll_once(max(0.0, min(0.5, self._next_hb - time.monotonic())))
 
     def shutdown(self) -> None:
+        try:  # what already arrived is still logged and counted
+            for msg in self.vehicle.poll(self.store.paramset("link").max_msgs_per_poll):
+                if msg.get_type() == "COMMAND_ACK":
+                    self._on_vehicle(msg, 0)
+        except OSError:
+            pass
         if self.commanding and self.store.paramset("actuator").release_on_exit:
             try:
                 self.actuator.release()
