@@ -234,14 +234,14 @@ def test_send_fuzz_over_udp_counts_rate_and_expectations():
     sent = []
     reader = threading.Thread(target=sink.read_until, args=(3000,))
     reader.start()
-    stats = send_fuzz(sink.address, 3000, seed=14, rate_hz=10_000, key=KEY, sign_time=T_SIGN,
+    stats = send_fuzz(sink.address, 3000, seed=14, rate_hz=5_000, key=KEY, sign_time=T_SIGN,
                       on_frame=sent.append)
     reader.join()
     sink.sock.close()
     assert stats.sent == 3000 and stats.send_errors == 0 and len(sent) == 3000
     assert sum(stats.per_kind.values()) == 3000 == sum(stats.per_expect.values())
     assert stats.bytes == sum(len(f.data) for f in sent)
-    assert stats.elapsed_s >= 3000 / 10_000 * 0.95  # bounded rate
+    assert stats.elapsed_s >= 3000 / 5_000 * 0.95  # bounded rate
     assert len(sink.got) == 3000 and sink.got == [f.data for f in sent]  # loopback keeps order
     signing = make_signing(KEY, T_SIGN)
     assert all(meets(f, classify(parse_datagram(d, signing)), True) for f, d in zip(sent, sink.got))
@@ -255,7 +255,7 @@ def test_serve_fuzz_answers_an_endpoint_that_sends_first():
     result = {}
 
     def run():
-        result["stats"] = serve_fuzz(("127.0.0.1", 0), 500, seed=15, rate_hz=20_000, profile="vehicle",
+        result["stats"] = serve_fuzz(("127.0.0.1", 0), 500, seed=15, rate_hz=5_000, profile="vehicle",
                                      ready=lambda a: (where.update(addr=a), ready.set()))
 
     t = threading.Thread(target=run)

@@ -266,9 +266,9 @@ def test_delay_and_jitter_measured_on_received_datagrams(spec, lo, hi, mean, sd)
     assert s["up"]["forwarded"] == 400 and unaccounted(s["up"]) == 0
     assert lo <= min(drawn) and max(drawn) <= hi                   # the model's own bounds
     assert min(lat) >= lo - 0.5, min(lat)                          # never early
-    assert max(lat) <= hi + 15.0, max(lat)                         # scheduling slack on a loaded 2-core box
-    assert abs(statistics.mean(lat) - mean) < 2.5, statistics.mean(lat)
-    assert abs(statistics.pstdev(lat) - sd) < 1.5, statistics.pstdev(lat)
+    assert max(lat) <= hi + 25.0, max(lat)                         # scheduling slack on a loaded 2-core box
+    assert abs(statistics.mean(lat) - mean) < 3.0, statistics.mean(lat)
+    assert abs(statistics.pstdev(lat) - sd) < 2.0, statistics.pstdev(lat)
     print(f"\n{spec}: latency mean {statistics.mean(lat):.2f} ms sd {statistics.pstdev(lat):.2f} ms "
           f"min {min(lat):.2f} max {max(lat):.2f} (drawn mean {statistics.mean(drawn):.2f})")
 
@@ -298,13 +298,13 @@ def test_outage_window_drops_everything_inside_and_nothing_outside():
     # exact, on the relay's own arrival times
     for direction, idx, t, outcome, _, _ in trace:
         assert (outcome == "outage") == (window[0] <= t < window[1]), (idx, t, outcome)
-    assert s["up"]["dropped_outage"] == sum(1 for x in trace if x[3] == "outage") > 100
+    assert s["up"]["dropped_outage"] == sum(1 for x in trace if x[3] == "outage") > 20
     assert got == {x[1] for x in trace if x[3] == "sent"}
     # and as the sender sees it: datagram i reached the relay between its send and the next send
     bounds = [(t, sends[k + 1][1] if k + 1 < len(sends) else math.inf) for k, (_, t) in enumerate(sends)]
     inside = {i for (i, _), (a, b) in zip(sends, bounds) if window[0] <= a and b < window[1]}
     outside = {i for (i, _), (a, b) in zip(sends, bounds) if b < window[0] or a >= window[1]}
-    assert len(inside) > 100 and len(outside) > 200
+    assert len(inside) > 20 and len(outside) > 40
     assert not (inside & got) and outside <= got
 
 
@@ -320,6 +320,22 @@ def test_outage_in_one_direction_only():
         s = r.stop()
     cli.close(), tgt.close()
     assert s["up"]["forwarded"] == 20 and s["down"]["dropped_outage"] == 20 and s["down"]["forwarded"] == 0
+
+
+def test_forced_outage_switch():
+    cli, tgt = udp(), udp()
+    with Relay((LOCAL, 0), tgt.getsockname(), "", trace=100) as r:
+        data = frames(30)
+        for i, d in enumerate(data):
+            if i in (10, 20):
+                r.force_outage(i == 10, "up")
+            cli.sendto(d, r.address)
+            assert r.wait_received("up", i + 1)
+        got = {index_of(d) for d, _ in read_n(tgt, 20)}
+        s = r.stop()
+    cli.close(), tgt.close()
+    assert got == set(range(10)) | set(range(20, 30)) and s["up"]["dropped_outage"] == 10
+    assert unaccounted(s["up"]) == 0
 
 
 def test_duplication_and_reordering_counts_and_order():

@@ -335,7 +335,7 @@ class FaultModel:
             x = (2.0 * rng.random() - 1.0) * j
         return max(0.0, p.delay_ms + x) / 1000.0
 
-    def decide(self, data: bytes, t_s: float) -> Fate:
+    def decide(self, data: bytes, t_s: float, forced_outage: bool = False) -> Fate:
         p, rng = self.p, self.rng
         idx = self.index
         self.index += 1
@@ -343,7 +343,7 @@ class FaultModel:
         u_loss, u_corrupt, u_dup, u_reorder = rng.random(), rng.random(), rng.random(), rng.random()
         d1, d2 = self._delay_s(), self._delay_s()
         sub_seed = rng.getrandbits(64)
-        if self.in_outage(t_s):
+        if forced_outage or self.in_outage(t_s):
             return Fate(idx, dropped="outage")
         if u_loss < p.loss:
             return Fate(idx, dropped="loss")
@@ -410,6 +410,7 @@ class _Dir:
         self.params = spec.params(name)
         self.model = FaultModel(self.params, spec.outages(name), spec.seed, index)
         self.c = {k: 0 for k in COUNTERS}
+        self.forced_outage = False  # set by Relay.force_outage
         self.holds: list[list[Any]] = []  # [payload, remaining successors, deadline_abs, own_release_abs]
 
 
@@ -562,6 +563,18 @@ class Relay:
         """Until nothing is in flight (delayed or held) in either direction."""
         return self.wait_until(lambda s: s["up"]["pending"] == 0 and s["down"]["pending"] == 0, timeout)
 
+    def force_outage(self, on: bool = True, direction: str | None = None) -> None:
+        """Switch an outage on or off now, in one direction or both (``None``), on top of the timed windows.
+
+        For outages on another clock than the relay's wall-clock windows, e.g. simulated time in a lockstep
+        SITL: the caller watches its clock and flips the switch. Drops are counted as ``dropped_outage``."""
+        if direction not in (None, *DIRECTIONS):
+            raise UsageError(f"direction = {direction!r}: expected up, down or None (both)")
+        with self._lock:
+            for d in self._dirs:
+                if direction is None or d.name == direction:
+                    d.forced_outage = bool(on)
+
     def trace(self) -> list[tuple]:
         """The last ``trace`` fates, oldest first: (direction, index, t_arrival_s, outcome, delays_s, corrupted);
         outcome is "loss", "outage", "held" or "sent". Empty unless the relay was made with ``trace=N``."""
@@ -627,7 +640,7 @@ class Relay:
         c["received"] += 1
         c["bytes_in"] += len(data)
         t_rel = now - self.t0
-        fate = d.model.decide(data, t_rel)
+        fate = d.model.decide(data, t_rel, d.forced_outage)
         if fate.dropped is not None:
             c["dropped_" + fate.dropped] += 1
             if self._trace is not None:
@@ -690,7 +703,7 @@ class Relay:
             d = self._dirs[di]
             c = d.c
             c["pending"] -= 1
-            if d.model.in_outage(t_out - self.t0):
+            if d.forced_outage or d.model.in_outage(t_out - self.t0):
                 c["dropped_outage"] += 1
                 continue
             if di == 0:
