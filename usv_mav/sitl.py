@@ -99,9 +99,10 @@ def _write_inputs(d: Path, scenario: Scenario, preset: Preset, url: str, args) -
     preset_yaml.write_text(yaml.safe_dump({"description": preset.description, "kind": preset.kind,
                                            "params": dict(preset.params.edge)}, sort_keys=False))
     from .config import load_yaml
-    from .service import default_config_path
+    from .service import default_config_path, load_service_config
 
     base_path = _opt(args, "autopilot_config") or default_config_path()
+    load_service_config(Path(base_path))  # a bad file stops here, with its own name in the one line
     base = load_yaml(Path(base_path)) or {}
     if not isinstance(base, dict):
         raise UsageError(f"--autopilot-config = {str(base_path)!r}: expected a YAML mapping")
