@@ -1,0 +1,96 @@
+"""Benchmark (not a test) of this machine: the control core and the MAVLink SITL.
+
+    .venv/bin/python tools/bench.py [--section core|sitl|all] [--json FILE] [--latency-s 20]
+
+sitl section:
+  * lockstep real-time factor at 50 Hz: simulated seconds per wall second of the stepping phase (measured
+    by sim-vehicle from its first to its last period; process start-up is reported separately), `weak`
+    scenario, two processes talking MAVLink 2 over UDP on 127.0.0.1, for vbac and pid-paper;
+  * ATTITUDE-in -> servo-command-out latency in realtime mode, measured on the autopilot's side: from the
+    moment the ATTITUDE datagram is readable (select returns) to the moment the rudder command has been
+    written to the socket, p50/p99/max over every ATTITUDE of a realtime run.
+core section: tools/bench_core.py (controller update cost, in-process simulation speed).
+
+Prints a table, then the same numbers as JSON (also written to --json FILE).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+TARGETS = {"lockstep_rtf_min": 100.0, "latency_p99_us_max": 2000.0}
+
+
+def sitl_section(latency_s: float, presets: list[str]) -> dict:
+    from usv_mav import config
+    from usv_mav.sitl import run_sitl
+
+    out: dict = {"lockstep": [], "realtime_latency": None, "targets": TARGETS}
+    scen = config.load_scenario("weak").with_overrides(control_rate_hz=50.0)
+    for name in presets:
+        preset = config.load_preset(name, scen.name)
+        t0 = time.perf_counter()
+        res = run_sitl(scen, preset, None, argparse.Namespace(clock="lockstep"))
+        wall = time.perf_counter() - t0
+        v = res.sitl["vehicle"]
+        out["lockstep"].append({"preset": name, "rate_hz": v["rate_hz"], "sim_s": v["sim_s"],
+                                "stepping_wall_s": v["wall_s"], "realtime_factor": v["realtime_factor"],
+                                "end_to_end_wall_s": wall, "lockstep_timeouts": v["lockstep_timeouts"],
+                                "itae_deg_s2": res.summary["itae_deg_s2"]})
+    rt = scen.with_overrides(duration_s=latency_s)
+    res = run_sitl(rt, config.load_preset(presets[0], rt.name), None, argparse.Namespace(clock="realtime"))
+    lat = res.sitl["autopilot"]["latency_us"]
+    out["realtime_latency"] = {"preset": presets[0], "duration_s": latency_s, **lat,
+                               "realtime_factor": res.sitl["vehicle"]["realtime_factor"]}
+    return out
+
+
+def format_sitl(res: dict) -> str:
+    lines = ["MAVLink SITL (two processes, MAVLink 2 over UDP on 127.0.0.1, weak, 50 Hz)",
+             f"  {'lockstep':<12}{'RTF':>10}{'stepping s':>12}{'end-to-end s':>14}{'timeouts':>10}"]
+    for r in res["lockstep"]:
+        lines.append(f"  {r['preset']:<12}{r['realtime_factor']:>9.1f}x{r['stepping_wall_s']:>12.2f}"
+                     f"{r['end_to_end_wall_s']:>14.2f}{r['lockstep_timeouts']:>10d}")
+    lat = res["realtime_latency"]
+    lines.append(f"  realtime {lat['preset']}, {lat['duration_s']:g} s: ATTITUDE-in -> servo-command-out latency "
+                 f"(autopilot side) p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, max {lat['max']:.0f} us "
+                 f"over {lat['samples']} commands")
+    lines.append(f"  targets: lockstep >= {TARGETS['lockstep_rtf_min']:g}x, latency p99 < "
+                 f"{TARGETS['latency_p99_us_max']:g} us")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--section", choices=("core", "sitl", "all"), default="all")
+    p.add_argument("--json", type=Path, default=None, help="also write the JSON here")
+    p.add_argument("--latency-s", type=float, default=20.0, help="length of the realtime run [s]")
+    p.add_argument("--presets", default="vbac,pid-paper", help="presets for the lockstep runs (first: latency)")
+    args = p.parse_args(argv)
+    res: dict = {}
+    tables = []
+    if args.section in ("core", "all"):
+        import bench_core
+
+        res["core"] = bench_core.run()
+        tables.append(bench_core.format_table(res["core"]))
+    if args.section in ("sitl", "all"):
+        res["sitl"] = sitl_section(args.latency_s, [s for s in args.presets.split(",") if s])
+        tables.append(format_sitl(res["sitl"]))
+    print("\n\n".join(tables))
+    text = json.dumps(res, indent=1)
+    print(text)
+    if args.json:
+        args.json.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
