@@ -123,6 +123,7 @@ class MavlinkVehicle:
         self.releases = 0
         self.unsupported = 0
         self.wall_run_s = 0.0
+        self.cpu_run_s = 0.0
 
     # -- setup ----------------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -152,7 +153,11 @@ class MavlinkVehicle:
     # -- telemetry ------------------------------------------------------------------------------------
     def _send_all(self, msg) -> None:
         for link in self.links:
-            link.send(msg)
+            link.queue(msg)
+
+    def _flush(self) -> None:
+        for link in self.links:
+            link.flush()
 
     def _heartbeat(self):
         return M.MAVLink_heartbeat_message(
@@ -184,6 +189,7 @@ class MavlinkVehicle:
                                                         0, 0, 0, 0, 0, 0, 0, 0, 0))
         if k % self.n_srv == 0:
             self._send_all(self._servo_output_raw(t_ms))
+        self._flush()
 
     def _servo_output_raw(self, t_ms: int):
         raw = [0] * 16
@@ -209,7 +215,7 @@ class MavlinkVehicle:
                 return
             if msg.command != M.MAV_CMD_DO_SET_SERVO:
                 self.unsupported += 1
-                link.send(M.MAVLink_command_ack_message(msg.command, M.MAV_RESULT_UNSUPPORTED, 0, 0,
+                link.queue(M.MAVLink_command_ack_message(msg.command, M.MAV_RESULT_UNSUPPORTED, 0, 0,
                                                         msg.get_srcSystem(), msg.get_srcComponent()))
                 return
             ch, pwm = msg.param1, msg.param2
@@ -226,7 +232,7 @@ class MavlinkVehicle:
                                          f"{self.servo.channel}")
                 else:
                     self.warn("pwm", f"DO_SET_SERVO pwm = {pwm:g}: DENIED; expected {self.servo.allowed()}")
-            link.send(M.MAVLink_command_ack_message(M.MAV_CMD_DO_SET_SERVO, result, 0, 0,
+            link.queue(M.MAVLink_command_ack_message(M.MAV_CMD_DO_SET_SERVO, result, 0, 0,
                                                     msg.get_srcSystem(), msg.get_srcComponent()))
         elif t == "RC_CHANNELS_OVERRIDE":
             if not self._for_me(msg):
@@ -277,6 +283,8 @@ class MavlinkVehicle:
             if link.fd in ready:
                 for msg in link.poll(256):
                     self._handle(msg, link)
+        if not (self.lockstep and self.answered):
+            self._flush()  # in lockstep an acknowledgement goes out with the next ATTITUDE, in one datagram
         if self.stop_requested:
             raise _Stop()
 
@@ -285,6 +293,7 @@ class MavlinkVehicle:
         deadline = time.monotonic() + sim.peer_timeout_s if sim.peer_timeout_s > 0 else math.inf
         while not self.peer_seen:
             self._send_all(self._heartbeat())
+            self._flush()
             self._poll(min(0.1, max(0.0, deadline - time.monotonic())))
             if time.monotonic() >= deadline and not self.peer_seen:
                 raise UsvError(f"no peer heard on {', '.join(lk.url for lk in self.links)} within "
@@ -329,6 +338,7 @@ class MavlinkVehicle:
         if self.sim.wait_for_peer:
             self._wait_for_peer()
         wall0 = time.monotonic()
+        cpu0 = time.process_time()
         timeout_steps = self.sim.servo_timeout_s - 1e-9
         try:
             while n_total is None or self.k < n_total:
@@ -354,7 +364,9 @@ class MavlinkVehicle:
                 self.k += 1
         finally:
             self.wall_run_s = time.monotonic() - wall0
+            self.cpu_run_s = time.process_time() - cpu0
             self.cmd_rx_step = False
+            self._flush()
             self._row(False)  # the final state, with the command held (as the in-process run records it)
             if self._trace is not None:
                 self._trace.close()
@@ -369,7 +381,7 @@ class MavlinkVehicle:
                     d[t] = d.get(t, 0) + n
         sim_s = self.k * self.dt
         return {"clock": self.sim.clock, "rate_hz": self.rate_hz, "steps": self.k, "sim_s": sim_s,
-                "wall_s": self.wall_run_s, "realtime_factor": sim_s / self.wall_run_s if self.wall_run_s > 0 else 0.0,
+                "wall_s": self.wall_run_s, "cpu_s": self.cpu_run_s, "realtime_factor": sim_s / self.wall_run_s if self.wall_run_s > 0 else 0.0,
                 "lockstep_timeouts": self.timeouts, "failsafes": self.failsafes,
                 "do_set_servo_accepted": self.accepted, "do_set_servo_denied": self.denied,
                 "rc_overrides": self.overrides, "rc_releases": self.releases,

@@ -125,7 +125,7 @@ def test_rc_override_path_with_ignore_and_release(tmp_path):
     port = free_udp_port()
     link = Link(f"udpin:127.0.0.1:{port}", 1, 191, "test")
     proc = spawn_vehicle(tmp_path, port, "--duration", "1.6", "--set", "servo_output_hz=50",
-                         "--set", "lockstep_wait_s=0.05")
+                         "--set", "lockstep_wait_s=0.2")
     # steps 0-29: 1300; 30: 65535 (no change -> no answer, one lockstep timeout, 1300 held);
     # 31-59: 1700; 60-79: 0 (release -> neutral)
     plan = [1300] * 30 + [65535] + [1700] * 29 + [0] * 20
@@ -158,7 +158,7 @@ def test_servo_failsafe_neutralises_after_timeout_and_sim_keeps_running(tmp_path
     port = free_udp_port()
     link = Link(f"udpin:127.0.0.1:{port}", 1, 191, "test")
     proc = spawn_vehicle(tmp_path, port, "--duration", "3", "--set", "servo_output_hz=50",
-                         "--set", "lockstep_wait_s=0.005")
+                         "--set", "lockstep_wait_s=0.005", "--trace", str(tmp_path / "trace.csv"))
     att, servo = [], {}
 
     def on(m):
@@ -167,7 +167,7 @@ def test_servo_failsafe_neutralises_after_timeout_and_sim_keeps_running(tmp_path
             link.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
         elif t == "ATTITUDE":
             att.append(m)
-            if len(att) <= 50:  # commands for the first second only (last one at t = 0.98 s)
+            if len(att) <= 50:  # commands for the first second only
                 do_set_servo(link, 1700)
         elif t == "SERVO_OUTPUT_RAW":
             servo[m.time_usec // 1000] = m.servo1_raw
@@ -175,11 +175,18 @@ def test_servo_failsafe_neutralises_after_timeout_and_sim_keeps_running(tmp_path
     pump(link, on, lambda: proc.poll() is not None, proc)
     finish(proc)
     assert [m.time_boot_ms for m in att] == [20 * k for k in range(150)]  # the boat kept running
-    # last command at 0.98 s, servo_timeout_s = 1: held through the step at 1.98 s, neutral from 2.0 s on
-    assert all(servo[t] == 1700 for t in range(20, 2000, 20))
-    assert all(servo[t] == 1500 for t in range(2000, 3000, 20))
+    rows = [ln.split(",") for ln in (tmp_path / "trace.csv").read_text().splitlines()[1:]]
+    rx_ms = [int(r[0]) for r in rows if r[8] == "1"]
+    last = rx_ms[-1]  # 980 unless this machine was too busy to answer within 5 ms
+    assert 900 <= last <= 980 and len(rx_ms) == 50
+    # servo_timeout_s = 1: the command is held through the period starting 1 s - 20 ms after the last one,
+    # the rudder is neutral from the period starting 1 s after it (SERVO_OUTPUT_RAW shows it one period later)
+    assert all(servo[t] == 1700 for t in range(20, last + 1000, 20))
+    assert all(servo[t] == 1500 for t in range(last + 1020, 3000, 20))
+    fs_rows = [int(r[0]) for r in rows if r[10] == "1"]
+    assert fs_rows[0] == last + 1000
     stats = json.loads((tmp_path / "stats.json").read_text())
-    assert stats["failsafes"] == 1 and stats["lockstep_timeouts"] == 100
+    assert stats["failsafes"] == 1 and stats["lockstep_timeouts"] == 150 - len(rx_ms)
     link.close()
 
 

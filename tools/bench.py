@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,16 +33,20 @@ def sitl_section(latency_s: float, presets: list[str]) -> dict:
     from usv_mav import config
     from usv_mav.sitl import run_sitl
 
-    out: dict = {"lockstep": [], "realtime_latency": None, "targets": TARGETS}
+    out: dict = {"lockstep": [], "realtime_latency": None, "targets": TARGETS,
+                 "loadavg_before": [round(x, 2) for x in os.getloadavg()]}
     scen = config.load_scenario("weak").with_overrides(control_rate_hz=50.0)
     for name in presets:
         preset = config.load_preset(name, scen.name)
         t0 = time.perf_counter()
         res = run_sitl(scen, preset, None, argparse.Namespace(clock="lockstep"))
         wall = time.perf_counter() - t0
-        v = res.sitl["vehicle"]
+        v, a = res.sitl["vehicle"], res.sitl["autopilot"]
+        cpu = v["cpu_s"] + a["cpu_s"]
         out["lockstep"].append({"preset": name, "rate_hz": v["rate_hz"], "sim_s": v["sim_s"],
                                 "stepping_wall_s": v["wall_s"], "realtime_factor": v["realtime_factor"],
+                                "cpu_s_vehicle": v["cpu_s"], "cpu_s_autopilot": a["cpu_s"],
+                                "cpu_bound_realtime_factor": v["sim_s"] / cpu if cpu > 0 else None,
                                 "end_to_end_wall_s": wall, "lockstep_timeouts": v["lockstep_timeouts"],
                                 "itae_deg_s2": res.summary["itae_deg_s2"]})
     rt = scen.with_overrides(duration_s=latency_s)
@@ -49,21 +54,26 @@ def sitl_section(latency_s: float, presets: list[str]) -> dict:
     lat = res.sitl["autopilot"]["latency_us"]
     out["realtime_latency"] = {"preset": presets[0], "duration_s": latency_s, **lat,
                                "realtime_factor": res.sitl["vehicle"]["realtime_factor"]}
+    out["loadavg_after"] = [round(x, 2) for x in os.getloadavg()]
     return out
 
 
 def format_sitl(res: dict) -> str:
     lines = ["MAVLink SITL (two processes, MAVLink 2 over UDP on 127.0.0.1, weak, 50 Hz)",
-             f"  {'lockstep':<12}{'RTF':>10}{'stepping s':>12}{'end-to-end s':>14}{'timeouts':>10}"]
+             f"  {'lockstep':<12}{'RTF':>10}{'stepping s':>12}{'end-to-end s':>14}{'timeouts':>10}"
+             f"{'CPU s (boat+ap)':>18}{'CPU-bound RTF':>15}"]
     for r in res["lockstep"]:
         lines.append(f"  {r['preset']:<12}{r['realtime_factor']:>9.1f}x{r['stepping_wall_s']:>12.2f}"
-                     f"{r['end_to_end_wall_s']:>14.2f}{r['lockstep_timeouts']:>10d}")
+                     f"{r['end_to_end_wall_s']:>14.2f}{r['lockstep_timeouts']:>10d}"
+                     f"{r['cpu_s_vehicle']:>9.2f}+{r['cpu_s_autopilot']:<8.2f}{r['cpu_bound_realtime_factor']:>14.1f}x")
     lat = res["realtime_latency"]
     lines.append(f"  realtime {lat['preset']}, {lat['duration_s']:g} s: ATTITUDE-in -> servo-command-out latency "
                  f"(autopilot side) p50 {lat['p50']:.0f} us, p99 {lat['p99']:.0f} us, max {lat['max']:.0f} us "
                  f"over {lat['samples']} commands")
     lines.append(f"  targets: lockstep >= {TARGETS['lockstep_rtf_min']:g}x, latency p99 < "
                  f"{TARGETS['latency_p99_us_max']:g} us")
+    lines.append(f"  load average (1/5/15 min) before / after: {res['loadavg_before']} / {res['loadavg_after']} "
+                 f"on {os.cpu_count()} cores (other work on the machine slows the lockstep ping-pong)")
     return "\n".join(lines)
 
 

@@ -125,6 +125,8 @@ class Link:
         self.sent: dict[str, int] = {}
         self.received: dict[str, int] = {}
         self.bad = 0
+        self._out: list[bytes] = []
+        self._out_len = 0
         self.last_rx_mono: float | None = None
 
     def poll(self, budget: int) -> list:
@@ -160,6 +162,27 @@ class Link:
         self.sent[t] = self.sent.get(t, 0) + 1
         if self.tlog is not None:
             self.tlog.write(bytes(msg.get_msgbuf()))
+
+    def queue(self, msg) -> None:
+        """Encode now, write with the next ``flush``: several MAVLink packets in one datagram, as ArduPilot and
+        mavlink-router send them (each packet is still a complete MAVLink frame; any parser splits them)."""
+        buf = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256
+        self._out.append(buf)
+        self._out_len += len(buf)
+        t = msg.get_type()
+        self.sent[t] = self.sent.get(t, 0) + 1
+        if self.tlog is not None:
+            self.tlog.write(bytes(buf))
+        if self._out_len >= 1200:  # stay under a typical network MTU
+            self.flush()
+
+    def flush(self) -> None:
+        if self._out:
+            data = b"".join(self._out)
+            self._out.clear()
+            self._out_len = 0
+            self.conn.write(data)
 
     def close(self) -> None:
         try:

@@ -400,6 +400,7 @@ class Service:
             self.link_lost_reported = lost
 
     def run(self) -> None:
+        self._cpu0 = time.process_time()
         while not self.stop_requested:
             self.poll_once(max(0.0, min(0.5, self._next_hb - time.monotonic())))
 
@@ -436,6 +437,7 @@ class Service:
                 "commands": self.commands, "releases": self.releases, "acks": dict(self.acks),
                 "resets": ap.resets, "faults": ap.faults, "controller_restarts": ap.controller.resets,
                 "mode": ap.mode, "armed": ap.armed,
+                "cpu_s": time.process_time() - getattr(self, "_cpu0", 0.0),
                 "latency_us": {"samples": len(lat), "p50": pct(50), "p99": pct(99),
                                "max": lat[-1] / 1000.0 if lat else float("nan")},
                 "sent": dict(self.vehicle.sent), "received": dict(self.vehicle.received),
