@@ -18,8 +18,8 @@ failsafe does. Two clocks:
 ``--lockstep``  the plant advances one period as soon as the command answering the last ATTITUDE has arrived,
                 or after ``lockstep_wait_s`` of wall time with the last command held: deterministic and fast.
 
-The vehicle's time starts at 0 when the first message from a peer arrives (``wait_for_peer``), so a run
-does not depend on how long the other end took to start. ``--trace`` writes one CSV row per control period
+The vehicle's time starts at 0 when the first message arrives on the first ``--out`` link, the autopilot's
+(``wait_for_peer``), so a run does not depend on how long the other end took to start. ``--trace`` writes one CSV row per control period
 (the plant's truth and the command applied over that period), ``--stats`` a JSON summary at exit.
 """
 
@@ -62,7 +62,8 @@ SIM_VEHICLE_PARAMS = ParamTable("sim vehicle", [
           "Lockstep: wall time to wait for the command answering an ATTITUDE before stepping with the last "
           "command held."),
     Param("wait_for_peer", "SIMV_WAIT_PEER", True, None, None, "-",
-          "Hold the vehicle's time at 0 (sending HEARTBEATs) until a message from a peer arrives.", kind="bool"),
+          "Hold the vehicle's time at 0 (sending HEARTBEATs) until a message arrives on the first --out (the "
+          "autopilot's).", kind="bool"),
     Param("peer_timeout_s", "SIMV_PEER_TOUT", 0.0, 0.0, 86400.0, "s",
           "Give up when no peer was heard within this wall time at start; 0 = wait for ever."),
 ], doc="The simulated flight controller (sim-vehicle): identity, message rates, surge speed, servo failsafe "
@@ -208,7 +209,8 @@ class MavlinkVehicle:
         self.answered = True
 
     def _handle(self, msg, link) -> None:
-        self.peer_seen = True
+        if link is self.links[0]:
+            self.peer_seen = True  # the autopilot's link; a ground station on another --out opens no gate
         t = msg.get_type()
         if t == "COMMAND_LONG":
             if not self._for_me(msg):
