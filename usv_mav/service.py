@@ -252,8 +252,9 @@ class Service:
         self.autopilot = Autopilot(cfg.store, cfg.preset)
         self.warn = mavlink_link.Warner(PROG)
         lk = self.store.paramset("link")
-        self.tlog = mavlink_link.Tlog(tlog_path) if tlog_path else None
-        self.vehicle = mavlink_link.Link(cfg.vehicle_url, lk.sysid, lk.compid, "--vehicle", self.tlog)
+        self.vehicle = mavlink_link.Link(cfg.vehicle_url, lk.sysid, lk.compid, "--vehicle")
+        self.tlog = mavlink_link.Tlog(tlog_path) if tlog_path else None  # after the link opened
+        self.vehicle.tlog = self.tlog
         self.endpoints: list = []  # ground stations etc.: objects with .fd and .service_poll(service, budget)
         self.watch_fds = tuple(watch_fds)
         self._wake_r: int | None = None
@@ -269,7 +270,7 @@ class Service:
         self._next_hb = 0.0
         self._trace = None
         self._trace_keys: list[str] | None = None
-        if trace_path is not None:
+        if trace_path is not None:  # after the link opened: a taken port leaves no empty trace behind
             Path(trace_path).parent.mkdir(parents=True, exist_ok=True)
             self._trace = open(trace_path, "w", buffering=1 << 16)
 
