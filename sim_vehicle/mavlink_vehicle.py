@@ -17,6 +17,11 @@ failsafe does. Two clocks:
 ``--realtime``  one control period per wall-clock period (a boat);
 ``--lockstep``  the plant advances one period as soon as the command answering the last ATTITUDE has arrived,
                 or after ``lockstep_wait_s`` of wall time with the last command held: deterministic and fast.
+                The answer is the first rudder command (DO_SET_SERVO or an override of the rudder channel,
+                accepted or not) after the ATTITUDE was sent; MAVLink gives a command no reference to the
+                measurement it answers, so one that comes later than ``lockstep_wait_s`` is taken for the
+                next period's. ``lockstep_timeouts`` in ``--stats`` counts the periods that waited out; a
+                deterministic run has none (the SITL reports it in summary.json).
 
 The vehicle's time starts at 0 when the first message arrives on the first ``--out`` link, the autopilot's
 (``wait_for_peer``), so a run does not depend on how long the other end took to start. ``--trace`` writes one CSV row per control period
