@@ -88,6 +88,9 @@ def build_parser() -> OneLineParser:
     c.add_argument("--no-cross", action="store_true",
                    help="no cross-generalisation rows (a tuned preset run with the gains it got on the partner "
                         "scenario: realistic <-> strong-realistic, weak <-> strong)")
+    c.add_argument("--variant", default=None,
+                   help="run tuned presets with their SCENARIO+VARIANT entries (e.g. duty500: tuned under a "
+                        "servo-duty cap) where they have one")
     c.add_argument("--no-calm", action="store_true",
                    help="skip the calm-water limit-cycle check (one extra in-process run per row)")
     _add_sitl_args(c)
@@ -103,6 +106,13 @@ def build_parser() -> OneLineParser:
     t.add_argument("--quiet", action="store_true", help="no progress bar")
     t.add_argument("--jobs", type=_int("--jobs", 1), default=min(2, os.cpu_count() or 1),
                    help="worker processes (the starts run in parallel; the result does not depend on it)")
+    t.add_argument("--max-rudder-tv", type=_positive_float("--max-rudder-tv", 0.0, allow_equal=False),
+                   default=None, help="servo-duty constraint: rudder total variation over the run [deg] "
+                                      "(runs above it are penalised; the same cap for every controller)")
+    t.add_argument("--no-limit-cycle", action="store_true",
+                   help="constraint: penalise gains that limit-cycle in calm water (one more run per evaluation)")
+    t.add_argument("--entry", default=None,
+                   help="per_scenario entry to write (default: the scenario's name); run it as PRESET@ENTRY")
     return p
 
 
@@ -219,29 +229,42 @@ def _run_one(job):
     return row
 
 
-def compare_jobs(scenarios: list[str], controllers: list[str], cross: bool) -> list[tuple[str, str]]:
-    """(scenario, preset spec) pairs, in table order; validates every name before any run starts."""
+def entry_scenario(entry: str | None) -> str | None:
+    """The scenario a per_scenario entry was tuned on: ``realistic+duty500`` -> ``realistic``."""
+    return entry.split("+", 1)[0] if entry else None
+
+
+def compare_jobs(scenarios: list[str], controllers: list[str], cross: bool, variant: str | None = None
+                 ) -> list[tuple[str, str]]:
+    """(scenario, preset spec) pairs, in table order; validates every name before any run starts.
+
+    With ``variant``, a preset that has an entry ``SCENARIO+VARIANT`` is run with it (and, as its cross row,
+    with ``PARTNER+VARIANT``) instead of its plain ``SCENARIO`` entry."""
     pairs = []
     for s in scenarios:
         scen = config.load_scenario(s)
-        specs = list(controllers)
+        partner = CROSS_PARTNER.get(scen.name)
+        own, crossed = [], []
         for c in controllers:
             _load_spec(c, scen.name)
-        partner = CROSS_PARTNER.get(scen.name)
-        if cross and partner:
-            for c in controllers:
-                if "@" in c:
-                    continue
-                p = config.load_preset(c)
-                if partner in p.per_scenario and f"{c}@{partner}" not in specs:
-                    specs.append(f"{c}@{partner}")
-        pairs += [(s, c) for c in specs]
+            if "@" in c:
+                own.append(c)
+                continue
+            p = config.load_preset(c)
+            suffix = f"+{variant}" if variant else ""
+            if variant and f"{scen.name}{suffix}" in p.per_scenario:
+                own.append(f"{c}@{scen.name}{suffix}")
+            else:
+                own.append(c)
+            if cross and partner and f"{partner}{suffix}" in p.per_scenario:
+                crossed.append(f"{c}@{partner}{suffix}")
+        pairs += [(s, c) for c in own + [x for x in crossed if x not in own]]
     return pairs
 
 
 def cmd_compare(args) -> int:
     controllers = _resolve_controllers(args.controllers)
-    pairs = compare_jobs(args.scenarios, controllers, not args.no_cross)
+    pairs = compare_jobs(args.scenarios, controllers, not args.no_cross, args.variant)
     jobs = [(s, c, args.inprocess, None if args.inprocess else args, args.duration, not args.no_calm)
             for s, c in pairs]
     if args.jobs > 1 and args.inprocess and len(jobs) > 1:
@@ -272,12 +295,16 @@ def cmd_tune(args) -> int:
     # seed and budget always find the same gains whatever the file held before.
     preset = config.load_preset(args.controller)
     result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts, seed=args.seed,
-                              progress=not args.quiet, jobs=args.jobs)
+                              progress=not args.quiet, jobs=args.jobs, max_rudder_tv_deg=args.max_rudder_tv,
+                              no_limit_cycle=args.no_limit_cycle)
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
+    constraints = ", ".join(c for c in (f"rudder TV <= {args.max_rudder_tv:g} deg" if args.max_rudder_tv else "",
+                                         "no limit cycle" if args.no_limit_cycle else "") if c)
     print(f"tuned {preset.kind} on {scenario.name}: ITAE {result.best_value:.2f} deg*s^2 after "
-          f"{result.evaluations} evaluations (seed {args.seed}): {gains}")
+          f"{result.evaluations} evaluations (seed {args.seed}"
+          + (f"; constraints: {constraints}, penalised ITAE if violated" if constraints else "") + f"): {gains}")
     if args.out:
-        tune.write_preset(args.out, preset, result, scenario.name, args.name)
+        tune.write_preset(args.out, preset, result, scenario.name, args.name, entry=args.entry)
         print(f"wrote {args.out}")
     return 0
 

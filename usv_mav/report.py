@@ -142,8 +142,12 @@ def _floors() -> dict:
 
 
 def _is_own_row(r: dict) -> bool:
-    """A row run with gains meant for its scenario (not a cross-generalisation row)."""
-    return "@" not in str(r["controller"])
+    """A row run with gains meant for its scenario (not a cross-generalisation row): untuned, or tuned on
+    this scenario (entry ``SCENARIO`` or ``SCENARIO+VARIANT``)."""
+    tuned_on = r.get("tuned_on")
+    if tuned_on is None:
+        return "@" not in str(r["controller"])
+    return str(tuned_on).split("+", 1)[0] == r["scenario"]
 
 
 def best_peers(rows: list[dict]) -> dict:
@@ -267,7 +271,8 @@ def comparison_chart(rows: list[dict], path: Path) -> None:
                                                                        "rudder travel (TV) [deg]")):
         for j, c in enumerate(controllers):
             vals = [by[(s, c)][key] if (s, c) in by else np.nan for s in scenarios]
-            hatch = "//" if "@" in c else None
+            own = [by[(s, c)] for s in scenarios if (s, c) in by]
+            hatch = "//" if own and not _is_own_row(own[0]) else None
             ax.bar(x - 0.4 + (j + 0.5) * width, vals, width, label=c, color=cmap(j % 20), hatch=hatch,
                    edgecolor="black", linewidth=0.3)
         ax.set_yscale("log")

@@ -32,6 +32,8 @@ class TuneResult:
     budget: int = 0
     starts: int = 0
     seed: int = 0
+    max_rudder_tv_deg: float | None = None
+    no_limit_cycle: bool = False
 
 
 def _to_unit(tun, value: float) -> float:
@@ -102,10 +104,29 @@ def nelder_mead(f, x0: np.ndarray, budget: int, step: float = 0.15) -> tuple[np.
 
 
 class ItaeObjective:
-    """ITAE of an in-process run of ``scenario`` with ``preset`` moved to the given unit-cube point."""
+    """ITAE of an in-process run of ``scenario`` with ``preset`` moved to the given unit-cube point.
 
-    def __init__(self, preset: Preset, scenario: Scenario) -> None:
+    Constraints, the same for every controller (penalties, so Nelder-Mead is pulled back inside):
+
+    * ``max_rudder_tv_deg`` (servo duty): a run whose rudder travels more than that over the run (total
+      variation, deg) has its ITAE multiplied by 1 + 100 (TV / cap - 1): 1 % over the cap doubles it.
+    * ``no_limit_cycle``: the controller is also run in calm water (usv_mav.cli.calm_scenario: same boat,
+      servo and delay, no disturbance, no noise); if it limit-cycles there (usv_mav.metrics.is_limit_cycle)
+      the ITAE is multiplied by 10 (1 + tail rudder travel / 1 deg + tail course swing / 0.05 deg), which
+      still says which of two limit-cycling points is nearer to settling. The calm run is skipped when the
+      duty penalty already applies.
+    """
+
+    def __init__(self, preset: Preset, scenario: Scenario, max_rudder_tv_deg: float | None = None,
+                 no_limit_cycle: bool = False) -> None:
         self.preset, self.scenario = preset, scenario
+        self.max_rudder_tv_deg = max_rudder_tv_deg
+        self.no_limit_cycle = no_limit_cycle
+        self._calm = None
+        if no_limit_cycle:
+            from .cli import calm_scenario
+
+            self._calm = calm_scenario(scenario)
         self.tunables = preset.cls.TUNABLES
         if not self.tunables:
             raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
@@ -119,7 +140,19 @@ class ItaeObjective:
         values = self.params_at(x)
         try:
             ctrl = self.preset.cls(self.preset.params.replace("<tuner>", **values), self.scenario.vehicle)
-            itae = run_inprocess(self.scenario, self.preset, ctrl).summary["itae_deg_s2"]
+            summary = run_inprocess(self.scenario, self.preset, ctrl).summary
+            itae = summary["itae_deg_s2"]
+            cap = self.max_rudder_tv_deg
+            over = cap and summary["rudder_tv_deg"] > cap
+            if over:
+                itae *= 1.0 + 100.0 * (summary["rudder_tv_deg"] / cap - 1.0)
+            if self._calm is not None and not over and math.isfinite(itae):
+                from .metrics import LIMIT_CYCLE_ERROR_P2P_DEG, LIMIT_CYCLE_RUDDER_TV_DEG, is_limit_cycle
+
+                calm = run_inprocess(self._calm, self.preset, ctrl).summary
+                if is_limit_cycle(calm):
+                    itae *= 10.0 * (1.0 + calm["tail_rudder_tv_deg"] / LIMIT_CYCLE_RUDDER_TV_DEG
+                                    + calm["tail_error_p2p_deg"] / LIMIT_CYCLE_ERROR_P2P_DEG)
         except (ArithmeticError, ValueError):
             itae = PENALTY
         if not math.isfinite(itae):
@@ -165,7 +198,8 @@ def _run_start(job):
 
 
 def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: int = 4, seed: int = 0,
-                progress: bool = True, jobs: int = 2) -> TuneResult:
+                progress: bool = True, jobs: int = 2, max_rudder_tv_deg: float | None = None,
+                no_limit_cycle: bool = False) -> TuneResult:
     """Seeded multi-start search; the budget is split evenly over the starts.
 
     The result depends only on (preset, scenario, budget, starts, seed): each start is an independent,
@@ -174,7 +208,7 @@ def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: i
     import multiprocessing as mp
     import time
 
-    objective = ItaeObjective(preset, scenario)
+    objective = ItaeObjective(preset, scenario, max_rudder_tv_deg, no_limit_cycle)
     starts = max(1, min(starts, budget))
     per = [budget // starts + (1 if i < budget % starts else 0) for i in range(starts)]
     points = _start_points(objective, starts, seed)
@@ -219,7 +253,7 @@ def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: i
     x, v, _ = results[i_best]
     return TuneResult(objective.params_at(x), v, sum(r[2] for r in results),
                       [{"start": i, "itae_deg_s2": r[1], "evaluations": r[2], **objective.params_at(r[0])}
-                       for i, r in enumerate(results)], budget, starts, seed)
+                       for i, r in enumerate(results)], budget, starts, seed, max_rudder_tv_deg, no_limit_cycle)
 
 
 def _progress(enabled: bool, done: int, total: int, best: float, elapsed_s: float = 0.0) -> None:
@@ -235,8 +269,12 @@ def _progress(enabled: bool, done: int, total: int, best: float, elapsed_s: floa
 
 
 def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: str, name: str | None = None,
-                 merge: bool = True) -> None:
-    """Write (or update the per_scenario entry of) a tuned preset YAML, atomically."""
+                 merge: bool = True, entry: str | None = None) -> None:
+    """Write (or update the per_scenario entry of) a tuned preset YAML, atomically.
+
+    The entry is named after the scenario (so runs of that scenario use it) unless ``entry`` names it
+    otherwise (e.g. a constrained variant, run as ``PRESET@ENTRY`` by ``usv-sitl compare``)."""
+    key = entry or scenario_name
     from .report import atomic_write_text
 
     path = Path(path)
@@ -248,11 +286,18 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
     doc["kind"] = preset.kind
     doc.setdefault("params", {k: v for k, v in preset.params.edge.items()})
     per = doc.setdefault("per_scenario", {}) or {}
-    per[scenario_name] = {k: float(f"{v:.6g}") for k, v in result.best_params.items()}
+    per[key] = {k: float(f"{v:.6g}") for k, v in result.best_params.items()}
     doc["per_scenario"] = per
     tuning = doc.setdefault("tuning", {}) or {}
-    tuning[scenario_name] = {"budget": result.budget, "evaluations": result.evaluations, "starts": result.starts,
-                             "seed": result.seed, "itae_deg_s2": float(f"{result.best_value:.6g}")}
+    rec = {"budget": result.budget, "evaluations": result.evaluations, "starts": result.starts,
+           "seed": result.seed, "itae_deg_s2": float(f"{result.best_value:.6g}")}
+    if key != scenario_name:
+        rec["scenario"] = scenario_name
+    if result.max_rudder_tv_deg:
+        rec["max_rudder_tv_deg"] = float(result.max_rudder_tv_deg)
+    if result.no_limit_cycle:
+        rec["no_limit_cycle"] = True
+    tuning[key] = rec
     doc["tuning"] = tuning
     header = "# Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.\n"
     atomic_write_text(path, header + yaml.safe_dump(doc, sort_keys=False))
