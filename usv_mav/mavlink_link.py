@@ -125,6 +125,9 @@ class Link:
         self.sent: dict[str, int] = {}
         self.received: dict[str, int] = {}
         self.bad = 0
+        self.unknown = 0
+        self.rejected = 0  # datagrams (or reads) that held no known, well-formed message
+        self._datagrams = kind in ("udpin", "udpout")
         self._out: list[bytes] = []
         self._out_len = 0
         self.last_rx_mono: float | None = None
@@ -140,18 +143,30 @@ class Link:
                 break
             if not data:
                 break
-            msgs = self.mav.parse_buffer(data)
-            if not msgs:
-                continue
+            mav = self.mav
+            if self._datagrams:  # each UDP datagram on its own: a truncated one must not eat the next
+                mav.buf, mav.buf_index, mav.have_prefix_error = bytearray(), 0, False
+                mav.expected_length = mavlink.HEADER_LEN_V1 + 2
+            try:
+                msgs = mav.parse_buffer(data) or []
+            except Exception:  # pymavlink raising on hostile bytes: count it, never stop the loop
+                msgs = []
+            known = 0
             for m in msgs:
                 t = m.get_type()
                 if t == "BAD_DATA":
                     self.bad += 1
                     continue
+                if t.startswith("UNKNOWN_"):
+                    self.unknown += 1  # valid framing, unknown id: pymavlink skips CRC/signature checks on these
+                    continue
+                known += 1
                 self.received[t] = self.received.get(t, 0) + 1
                 if self.tlog is not None:
                     self.tlog.write(bytes(m.get_msgbuf()))
                 out.append(m)
+            if not known and (self._datagrams or msgs):
+                self.rejected += 1
         if out:
             self.last_rx_mono = time.monotonic()
         return out

@@ -27,12 +27,14 @@ import signal
 import sys
 import time
 from array import array
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from . import config as cfgmod
 from .errors import ConfigError, UsageError, UsvError
+from .failsafe import DROP_REASONS, StaleWatch, attitude_drop_reason
 from .param_store import ParamStore
 from .params import ParamSet
 from .service_params import SERVICE_TABLES, ServoMap, parse_set
@@ -40,8 +42,9 @@ from .units import rad_to_deg
 
 PROG = "usv-autopilot"
 CONFIG_KEYS = ("description", "vehicle", "controller", "gains_scenario", "vehicle_model", "params_file",
-               "link", "actuator", "servo", "autopilot")
+               "fallback_controller", "link", "actuator", "servo", "autopilot", "failsafe")
 MODES = ("MANUAL", "HOLD", "AUTO")
+SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6  # MAV_SEVERITY
 LATENCY_SAMPLES_MAX = 1_000_000
 
 
@@ -52,6 +55,7 @@ class ServiceConfig:
     preset: Any  # usv_mav.config.Preset
     store: ParamStore
     source: str
+    fallback: Any = None  # usv_mav.config.Preset of the controller that takes over from an insane one
 
 
 def default_config_path() -> Path:
@@ -105,7 +109,9 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
     from .mavlink_link import parse_url
 
     parse_url(url, "--vehicle" if vehicle else f"{src}: vehicle")
-    return ServiceConfig(url, preset, store, src)
+    fb_name = _str_or_none(data, "fallback_controller", src, "pid-tuned")
+    fallback = cfgmod.load_preset(fb_name, gains or None) if fb_name else None
+    return ServiceConfig(url, preset, store, src, fallback)
 
 
 # -- the autopilot state ------------------------------------------------------------------------------
@@ -113,9 +119,14 @@ class Autopilot:
     """What the autopilot is doing: mode, armed, target, the live parameters, the controller and its last
     input and output. Pure: no sockets, no clock (time comes in with each attitude)."""
 
-    def __init__(self, store: ParamStore, preset) -> None:
+    def __init__(self, store: ParamStore, preset, fallback=None) -> None:
         self.params = store
         self.preset = preset
+        self.fallback_preset = fallback
+        self.fallback_active = False  # the fallback controller has taken over from an insane one
+        self.attitude_stale = False   # set by the service's stale-attitude failsafe
+        self.events: deque[tuple[int, str]] = deque(maxlen=256)  # (MAV_SEVERITY, text) for STATUSTEXT
+        self.event_listeners: list = []
         self._ctrl_table = preset.params.table.name
         self.controller = preset.cls(store.paramset(self._ctrl_table), store.paramset("vehicle"))
         ap = store.paramset("autopilot")
@@ -130,8 +141,32 @@ class Autopilot:
         self.faults = 0   # controller produced a non-finite or insane state: neutral rudder, reset
         store.subscribe(self._on_param)
 
+    def report(self, severity: int, text: str) -> None:
+        """An event for the operator (STATUSTEXT on the ground-station link, a line on stderr)."""
+        self.events.append((severity, text))
+        for cb in self.event_listeners:
+            cb(severity, text)
+
+    def _switch_to_fallback(self, why: str) -> None:
+        fb = self.fallback_preset
+        ps = self.params.paramset("failsafe")
+        if fb is None or not ps.ctrl_fallback or self.fallback_active:
+            self.report(SEV_CRITICAL, f"controller {self.preset.name} {why}: reset")
+            return
+        self.controller = fb.cls(fb.params, self.params.paramset("vehicle"))
+        self.fallback_active = True
+        self.report(SEV_CRITICAL, f"controller {self.preset.name} {why}: switched to {fb.name} until commanded "
+                                  f"otherwise")
+
+    def clear_fallback(self) -> None:
+        """Go back to the configured controller (a ground-station command, or a new controller choice)."""
+        if self.fallback_active:
+            self.controller = self.preset.cls(self.params.paramset(self._ctrl_table), self.params.paramset("vehicle"))
+            self.fallback_active = False
+            self.report(SEV_NOTICE, f"controller back to {self.preset.name}")
+
     def _on_param(self, table: str, ps: ParamSet) -> None:
-        if table == self._ctrl_table:
+        if table == self._ctrl_table and not self.fallback_active:
             self.controller.set_params(ps)
         elif table == "vehicle":
             self.controller = self.preset.cls(self.params.paramset(self._ctrl_table), ps)
@@ -173,6 +208,7 @@ class Autopilot:
         if not (math.isfinite(rudder) and self.controller.state_is_sane()):
             self.faults += 1
             self.controller.reset()
+            self._switch_to_fallback("state went non-finite or past its bounds")
             rudder = 0.0
         self.last_command_rad = rudder
         self.last_signals = cmd.signals
@@ -249,7 +285,11 @@ class Service:
         self.M = mavlink_link.mavlink
         self.cfg = cfg
         self.store = cfg.store
-        self.autopilot = Autopilot(cfg.store, cfg.preset)
+        self.autopilot = Autopilot(cfg.store, cfg.preset, cfg.fallback)
+        self.autopilot.event_listeners.append(self._print_event)
+        self.att_watch = StaleWatch()
+        self.dropped = {r: 0 for r in DROP_REASONS}
+        self._next_neutral = 0.0
         self.warn = mavlink_link.Warner(PROG)
         lk = self.store.paramset("link")
         self.vehicle = mavlink_link.Link(cfg.vehicle_url, lk.sysid, lk.compid, "--vehicle")
@@ -265,6 +305,7 @@ class Service:
         self.attitudes = 0
         self.commands = 0
         self.releases = 0
+        self.neutral_sends = 0
         self.acks = {"accepted": 0, "denied": 0, "other": 0}
         self.latency_ns = array("q")
         self._next_hb = 0.0
@@ -306,18 +347,31 @@ class Service:
     def _on_vehicle(self, msg, t0_ns: int) -> None:
         t = msg.get_type()
         lk = self.store.paramset("link")
-        if lk.target_sysid and msg.get_srcSystem() != lk.target_sysid:
-            return  # another system on the same link
+        if (lk.target_sysid and msg.get_srcSystem() != lk.target_sysid) or (
+                lk.target_compid and msg.get_srcComponent() != lk.target_compid):
+            self.dropped["wrong_source"] += 1  # another system or component on the same link
+            return
         if not self.vehicle_seen:
             self.vehicle_seen = True
             self._heartbeat()  # let the vehicle know at once that someone is listening
         if t == "ATTITUDE":
             self.attitudes += 1
             yaw, rate, t_ms = msg.yaw, msg.yawspeed, msg.time_boot_ms
-            if not (math.isfinite(yaw) and math.isfinite(rate)):
-                self.warn("attitude", f"ATTITUDE yaw = {yaw!r}, yawspeed = {rate!r} at time_boot_ms = {t_ms}: "
-                                      f"ignored; expected finite numbers")
+            fs = self.store.paramset("failsafe")
+            reason = attitude_drop_reason(yaw, rate, msg.get_srcSystem(), msg.get_srcComponent(), lk.target_sysid,
+                                          lk.target_compid, fs.rate_max_rad_s)
+            if reason is not None:
+                self.dropped[reason] += 1
+                self.warn("attitude", f"ATTITUDE yaw = {yaw!r}, yawspeed = {rate!r} from {msg.get_srcSystem()}/"
+                                      f"{msg.get_srcComponent()} at time_boot_ms = {t_ms}: dropped ({reason}); "
+                                      f"expected finite, abs(yaw) <= pi, abs(yawspeed) <= "
+                                      f"{rad_to_deg(fs.rate_max_rad_s):g} deg/s, from "
+                                      f"{lk.target_sysid}/{lk.target_compid}")
                 return
+            if self.att_watch.fresh(time.monotonic()):
+                self.autopilot.controller.reset()  # start afresh from the first fresh measurement
+                self.autopilot.attitude_stale = False
+                self.autopilot.report(SEV_NOTICE, "ATTITUDE fresh again: controller reset, control resumed")
             rudder = self.autopilot.on_attitude(t_ms * 1e-3, yaw, rate)
             if rudder is None:
                 if self.commanding:
@@ -385,8 +439,37 @@ class Service:
                     pass
         self._periodic()
 
+    def _print_event(self, severity: int, text: str) -> None:
+        print(f"{PROG}: {'warning: ' if severity <= SEV_WARNING else ''}{text}", file=sys.stderr, flush=True)
+
+    def _attitude_failsafe(self, now: float) -> None:
+        """Rudder to neutral while the attitude is stale (repeated at FS_NEUTRAL_HZ)."""
+        fs = self.store.paramset("failsafe")
+        if self.att_watch.check(now, fs.att_timeout_s):
+            self.autopilot.attitude_stale = True
+            self.autopilot.report(SEV_CRITICAL, f"ATTITUDE stale for {fs.att_timeout_s:g} s: rudder to neutral")
+            self._next_neutral = now
+        if self.att_watch.stale and self.commanding and now >= self._next_neutral:
+            self._next_neutral = now + 1.0 / fs.neutral_hz
+            self.actuator.send(0.0)
+            self.neutral_sends += 1
+            self.autopilot.last_command_rad = 0.0
+
+    def _next_wakeup(self) -> float:
+        """Seconds until the loop must run even if no message arrives."""
+        now = time.monotonic()
+        fs = self.store.paramset("failsafe")
+        t = self._next_hb
+        dl = self.att_watch.deadline(fs.att_timeout_s)
+        if dl is not None:
+            t = min(t, dl + 1e-3)
+        if self.att_watch.stale and self.commanding:
+            t = min(t, self._next_neutral)
+        return max(0.0, min(0.5, t - now))
+
     def _periodic(self) -> None:
         now = time.monotonic()
+        self._attitude_failsafe(now)
         lk = self.store.paramset("link")
         if now >= self._next_hb:
             self._next_hb = now + 1.0 / lk.heartbeat_hz
@@ -403,7 +486,7 @@ class Service:
     def run(self) -> None:
         self._cpu0 = time.process_time()
         while not self.stop_requested:
-            self.poll_once(max(0.0, min(0.5, self._next_hb - time.monotonic())))
+            self.poll_once(self._next_wakeup())
 
     def shutdown(self) -> None:
         try:  # what already arrived is still logged and counted
@@ -437,12 +520,15 @@ class Service:
         return {"actuator": self.actuator.name, "controller": self.cfg.preset.name, "attitudes": self.attitudes,
                 "commands": self.commands, "releases": self.releases, "acks": dict(self.acks),
                 "resets": ap.resets, "faults": ap.faults, "controller_restarts": ap.controller.resets,
+                "dropped": dict(self.dropped), "stale_episodes": self.att_watch.episodes,
+                "neutral_sends": self.neutral_sends, "fallback_active": ap.fallback_active,
                 "mode": ap.mode, "armed": ap.armed,
                 "cpu_s": time.process_time() - getattr(self, "_cpu0", 0.0),
                 "latency_us": {"samples": len(lat), "p50": pct(50), "p99": pct(99),
                                "max": lat[-1] / 1000.0 if lat else float("nan")},
                 "sent": dict(self.vehicle.sent), "received": dict(self.vehicle.received),
-                "bad_packets": self.vehicle.bad, "warnings": dict(self.warn.counts)}
+                "bad_packets": self.vehicle.bad, "unknown_packets": self.vehicle.unknown,
+                "rejected_datagrams": self.vehicle.rejected, "warnings": dict(self.warn.counts)}
 
 
 # -- command line -------------------------------------------------------------------------------------

@@ -19,6 +19,7 @@ import math
 import yaml
 
 from .errors import ConfigError, UsageError
+from .failsafe import FAILSAFE_PARAMS
 from .params import Param, ParamSet, ParamTable, deg
 
 LINK_PARAMS = ParamTable("link", [
@@ -72,7 +73,7 @@ AUTOPILOT_PARAMS = ParamTable("autopilot", [
     deg("target_course_deg", "AP_TARGET", 10.0, -360.0, 360.0, "deg", "Target course in AUTO."),
 ], doc="Autopilot state at start (the ground-station link that changes it comes later).")
 
-SERVICE_TABLES = (LINK_PARAMS, ACTUATOR_PARAMS, SERVO_PARAMS, AUTOPILOT_PARAMS)
+SERVICE_TABLES = (LINK_PARAMS, ACTUATOR_PARAMS, SERVO_PARAMS, AUTOPILOT_PARAMS, FAILSAFE_PARAMS)
 
 
 class ServoMap:

@@ -54,6 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "ground station")
     g.add_argument("--lockstep-wait", type=_pos("--lockstep-wait"), default=None,
                    help="lockstep: wall seconds the boat waits for a command before going on (default 0.5)")
+    g.add_argument("--link-faults", default=None, metavar="SPEC",
+                   help="put the seeded fault-injection relay on the vehicle link, e.g. "
+                        "'loss=0.2,delay_ms=20,jitter_ms=10,seed=1' or 'outage=8-10' (docs/reliability.md)")
     g.add_argument("--autopilot-config", type=Path, default=None,
                    help="service YAML to start from (default: configs/autopilot.yaml)")
 
@@ -269,8 +272,16 @@ def run_sitl(scenario: Scenario, preset: Preset, out_dir: Path | None, args=None
         files = _write_inputs(d, scenario, preset, url_in, args)
         tlog = base / "sitl.tlog"
         py = sys.executable
+        relay = None
+        vehicle_port = port
+        spec = _opt(args, "link_faults")
+        if spec:
+            from .link_faults import relay_from_spec
+
+            relay = relay_from_spec((host, 0), (host, port), spec, name="vehicle-link-faults")
+            vehicle_port = relay.address[1]
         vehicle_argv = [py, "-m", "sim_vehicle.mavlink_vehicle", "--scenario", str(files["scenario"]),
-                        "--out", f"udpout:{host}:{port}", f"--{clock}", "--duration", repr(duration),
+                        "--out", f"udpout:{host}:{vehicle_port}", f"--{clock}", "--duration", repr(duration),
                         "--trace", str(d / "vehicle-trace.csv"), "--stats", str(d / "vehicle-stats.json"),
                         "--exit-on-stdin-eof", "--set", "peer_timeout_s=60"]
         for u in _opt(args, "sim_out", []) or []:
@@ -285,7 +296,12 @@ def run_sitl(scenario: Scenario, preset: Preset, out_dir: Path | None, args=None
         for stale in ("vehicle-trace.csv", "autopilot-trace.csv", "vehicle-stats.json", "autopilot-stats.json"):
             (d / stale).unlink(missing_ok=True)
         t0 = time.monotonic()
-        interrupted = _run_processes(vehicle_argv, autopilot_argv, d, duration)
+        if relay is not None:
+            relay.start()
+        try:
+            interrupted = _run_processes(vehicle_argv, autopilot_argv, d, duration)
+        finally:
+            fault_stats = relay.stop() if relay is not None else None
         wall = time.monotonic() - t0
         result = build_result(scenario, preset.name, d / "vehicle-trace.csv", d / "autopilot-trace.csv")
         vs, ast = _load_json(d / "vehicle-stats.json"), _load_json(d / "autopilot-stats.json")
@@ -295,6 +311,8 @@ def run_sitl(scenario: Scenario, preset: Preset, out_dir: Path | None, args=None
                  "failsafes": vs.get("failsafes"), "attitudes_sent": vs.get("sent", {}).get("ATTITUDE"),
                  "commands_sent": ast.get("commands"), "latency_us": ast.get("latency_us"),
                  "controller_resets": ast.get("resets")}
+        if relay is not None:
+            extra["link_faults"] = {"spec": relay.spec.to_spec(), "stats": fault_stats}
         result.sitl = {"vehicle": vs, "autopilot": ast, **extra}  # type: ignore[attr-defined]
         if out_dir is not None:
             report.write_run(result, base, extra)
