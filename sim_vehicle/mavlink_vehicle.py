@@ -393,7 +393,9 @@ class MavlinkVehicle:
                 "do_set_servo_accepted": self.accepted, "do_set_servo_denied": self.denied,
                 "rc_overrides": self.overrides, "rc_releases": self.releases,
                 "commands_unsupported": self.unsupported, "sent": sent, "received": received,
-                "bad_packets": sum(lk.bad for lk in self.links), "warnings": dict(self.warn.counts)}
+                "bad_packets": sum(lk.bad for lk in self.links),
+                "unknown_packets": sum(lk.unknown for lk in self.links),
+                "rejected_datagrams": sum(lk.rejected for lk in self.links), "warnings": dict(self.warn.counts)}
 
     def close(self) -> None:
         for lk in self.links:
