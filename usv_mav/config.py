@@ -176,9 +176,10 @@ def all_tables() -> list[ParamTable]:
     tables = [VEHICLE_PARAMS, RUN_PARAMS, PLANT_PARAMS]
     tables += [DISTURBANCES.get(n).TABLE for n in DISTURBANCES.names()]
     tables += [CONTROLLERS.get(n).TABLE for n in CONTROLLERS.names()]
-    try:
-        from .service_params import SERVICE_TABLES  # added by the MAVLink service
-        tables += list(SERVICE_TABLES)
-    except ImportError:
-        pass
+    from sim_vehicle.mavlink_vehicle import SIM_VEHICLE_PARAMS
+
+    from .link_faults import TABLE as LINK_FAULT_PARAMS
+    from .service_params import SERVICE_TABLES
+
+    tables += list(SERVICE_TABLES) + [SIM_VEHICLE_PARAMS, LINK_FAULT_PARAMS]
     return tables
