@@ -131,7 +131,15 @@ class ParamStore:
 
     def load(self) -> int:
         """Apply the persisted file, if any; returns how many values were loaded. A bad file stops with one line."""
-        if self.path is None or not self.path.exists():
+        if self.path is None:
+            return 0
+        # A write cut off by a power loss or SIGKILL leaves its temp file (never the target) behind: remove it.
+        for stale in self.path.parent.glob(f".{self.path.name}.*"):
+            try:
+                stale.unlink()
+            except OSError:
+                pass
+        if not self.path.exists():
             return 0
         try:
             doc = json.loads(self.path.read_text(encoding="utf-8"))
