@@ -139,7 +139,7 @@ def test_service_answers_each_attitude_with_the_core_command_and_resets_on_reboo
     try:
         hb = hello(link, proc)
         assert hb.type == M.MAV_TYPE_ONBOARD_CONTROLLER and hb.get_srcComponent() == 191
-        assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == 2  # AUTO
+        assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED and hb.custom_mode == 10  # AUTO (ArduPilot Rover's number, as on the GCS link)
         scen = config.load_scenario("weak")
         env = CourseEnv(scen.vehicle, scen.plant, scen.make_disturbance(), 0.02)
         obs, _ = env.reset(seed=0)

@@ -178,8 +178,9 @@ def all_tables() -> list[ParamTable]:
     tables += [CONTROLLERS.get(n).TABLE for n in CONTROLLERS.names()]
     from sim_vehicle.mavlink_vehicle import SIM_VEHICLE_PARAMS
 
+    from .gcs_params import CONTROL_PARAMS
     from .link_faults import TABLE as LINK_FAULT_PARAMS
     from .service_params import SERVICE_TABLES
 
-    tables += list(SERVICE_TABLES) + [SIM_VEHICLE_PARAMS, LINK_FAULT_PARAMS]
+    tables += list(SERVICE_TABLES) + [CONTROL_PARAMS, SIM_VEHICLE_PARAMS, LINK_FAULT_PARAMS]
     return tables

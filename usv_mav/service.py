@@ -35,15 +35,18 @@ from typing import Any
 from . import config as cfgmod
 from .errors import ConfigError, UsageError, UsvError
 from .failsafe import DROP_REASONS, StaleWatch, attitude_drop_reason
-from .param_store import ParamStore
+from .param_store import ParamStore, tables_of
 from .params import ParamSet
 from .service_params import SERVICE_TABLES, ServoMap, parse_set
-from .units import rad_to_deg
+from .units import rad_to_deg, wrap_2pi
 
 PROG = "usv-autopilot"
 CONFIG_KEYS = ("description", "vehicle", "controller", "gains_scenario", "vehicle_model", "params_file",
-               "fallback_controller", "link", "actuator", "servo", "autopilot", "failsafe")
+               "fallback_controller", "link", "actuator", "servo", "autopilot", "failsafe",
+               "gcs_url", "gcs_key_file", "gcs_sign_state_file", "gcs")
 MODES = ("MANUAL", "HOLD", "AUTO")
+MODE_NUMBERS = {"MANUAL": 0, "HOLD": 4, "AUTO": 10}  # custom_mode: ArduPilot Rover's numbers, which GCSs name
+DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl and MAVProxy listen
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6  # MAV_SEVERITY
 LATENCY_SAMPLES_MAX = 1_000_000
 
@@ -56,6 +59,9 @@ class ServiceConfig:
     store: ParamStore
     source: str
     fallback: Any = None  # usv_mav.config.Preset of the controller that takes over from an insane one
+    gcs_url: str | None = None  # the ground-station link (None: none)
+    gcs_key: bytes | None = None  # MAVLink 2 signing key of the GCS link (None: signing off)
+    gcs_sign_state: Path | None = None  # where the signing timestamp persists
 
 
 def default_config_path() -> Path:
@@ -71,7 +77,8 @@ def _str_or_none(data: dict, key: str, src: str, default: str | None) -> str | N
 
 def load_service_config(path: Path | None, *, vehicle: str | None = None, controller: str | None = None,
                         gains_scenario: str | None = None, vehicle_model: str | None = None,
-                        params_file: str | None = None, sets: list[str] = ()) -> ServiceConfig:
+                        params_file: str | None = None, sets: list[str] = (), gcs_url: str | None = None,
+                        gcs_key_file: str | None = None, gcs_sign_state_file: str | None = None) -> ServiceConfig:
     """Defaults, then the YAML file, then the persisted parameter file, then the command line."""
     from sim_vehicle.model import VEHICLE_PARAMS
 
@@ -99,7 +106,13 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
     sets_by = parse_set(list(sets), {t.name: t for t in SERVICE_TABLES})
     sets_ = [t.parse(data.get(t.name), f"{src}: {t.name}") for t in SERVICE_TABLES]
     ServoMap(sets_[2], f"{src}: servo")
-    store = ParamStore([*sets_, preset.params, vparams], Path(pfile) if pfile else None)
+    from .gcs_params import CONTROL_PARAMS, controller_paramsets
+
+    fb_name = _str_or_none(data, "fallback_controller", src, "pid-tuned")
+    fallback = cfgmod.load_preset(fb_name, gains or None) if fb_name else None
+    control = CONTROL_PARAMS.parse({"kind": preset.kind}, f"{src}: controller")
+    store = ParamStore([*sets_, control, *controller_paramsets(preset, gains or None, fallback), vparams],
+                       Path(pfile) if pfile else None)
     store.load()
     for t in SERVICE_TABLES:  # the command line last, not persisted
         for key, value in sets_by[t.name].items():
@@ -109,9 +122,26 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
     from .mavlink_link import parse_url
 
     parse_url(url, "--vehicle" if vehicle else f"{src}: vehicle")
-    fb_name = _str_or_none(data, "fallback_controller", src, "pid-tuned")
-    fallback = cfgmod.load_preset(fb_name, gains or None) if fb_name else None
-    return ServiceConfig(url, preset, store, src, fallback)
+    gurl = gcs_url if gcs_url is not None else _str_or_none(data, "gcs_url", src, DEFAULT_GCS_URL)
+    gurl = None if gurl in (None, "", "none") else gurl
+    if gurl is not None:
+        what = "--gcs" if gcs_url is not None else f"{src}: gcs_url"
+        kind = parse_url(gurl, what)[0]
+        if kind not in ("udpin", "udpout"):
+            raise UsageError(f"{what} = {gurl!r}: expected udpout:HOST:PORT (send to a ground station, default "
+                             f"{DEFAULT_GCS_URL}) or udpin:HOST:PORT (listen for ground stations)")
+    kfile = gcs_key_file if gcs_key_file is not None else _str_or_none(data, "gcs_key_file", src, None)
+    key = None
+    if kfile:
+        from .gcs_signing import load_key
+
+        key = load_key(kfile, "--gcs-key-file" if gcs_key_file is not None else f"{src}: gcs_key_file")
+    sfile = (gcs_sign_state_file if gcs_sign_state_file is not None
+             else _str_or_none(data, "gcs_sign_state_file", src, None))
+    from .gcs_link import signing_state_default
+
+    sstate = Path(sfile) if sfile else signing_state_default(pfile)
+    return ServiceConfig(url, preset, store, src, fallback, gurl, key, sstate)
 
 
 # -- the autopilot state ------------------------------------------------------------------------------
@@ -127,8 +157,13 @@ class Autopilot:
         self.attitude_stale = False   # set by the service's stale-attitude failsafe
         self.events: deque[tuple[int, str]] = deque(maxlen=256)  # (MAV_SEVERITY, text) for STATUSTEXT
         self.event_listeners: list = []
-        self._ctrl_table = preset.params.table.name
-        self.controller = preset.cls(store.paramset(self._ctrl_table), store.paramset("vehicle"))
+        from .control import CONTROLLERS
+
+        # The kind that runs is CTRL_TYPE (the config's preset, or what a ground station chose and persisted).
+        self.ctrl_kind: str = store.get("CTRL_TYPE") if "CTRL_TYPE" in store else preset.kind
+        self._ctrl_cls = CONTROLLERS.get(self.ctrl_kind, "CTRL_TYPE")
+        self._ctrl_table = self._ctrl_cls.TABLE.name
+        self.controller = self._ctrl_cls(store.paramset(self._ctrl_table), store.paramset("vehicle"))
         ap = store.paramset("autopilot")
         self.mode: str = ap.start_mode
         self.armed: bool = ap.start_armed
@@ -147,31 +182,59 @@ class Autopilot:
         for cb in self.event_listeners:
             cb(severity, text)
 
+    @property
+    def controller_name(self) -> str:
+        """The configured preset's name while its kind runs, else the kind a ground station chose."""
+        return self.preset.name if self.ctrl_kind == self.preset.kind else self.ctrl_kind
+
+    def select_controller(self, kind: str) -> None:
+        """Run a controller of this kind (CTRL_TYPE) with the gains of its own table; ends a fallback."""
+        from .control import CONTROLLERS
+
+        was = self.fallback_preset.name if self.fallback_active and self.fallback_preset else self.controller_name
+        self._ctrl_cls = CONTROLLERS.get(kind, "CTRL_TYPE")
+        self.ctrl_kind, self._ctrl_table = kind, self._ctrl_cls.TABLE.name
+        self.controller = self._ctrl_cls(self.params.paramset(self._ctrl_table), self.params.paramset("vehicle"))
+        self.fallback_active = False
+        self.report(SEV_NOTICE, f"controller {self.controller_name} (was {was})")
+
+    def set_target_course(self, course_rad: float) -> None:
+        """The course to track in AUTO (MAV_CMD_CONDITION_YAW)."""
+        self.target_course_rad = course_rad
+        where = "" if self.mode == "AUTO" else f" (tracked in AUTO; now {self.mode})"
+        self.report(SEV_INFO, f"target course {rad_to_deg(course_rad):.1f} deg{where}")
+
     def _switch_to_fallback(self, why: str) -> None:
         fb = self.fallback_preset
         ps = self.params.paramset("failsafe")
         if fb is None or not ps.ctrl_fallback or self.fallback_active:
-            self.report(SEV_CRITICAL, f"controller {self.preset.name} {why}: reset")
+            self.report(SEV_CRITICAL, f"controller {self.controller_name} {why}: reset")
             return
-        self.controller = fb.cls(fb.params, self.params.paramset("vehicle"))
+        fb_table = fb.cls.TABLE.name  # the store's table of that kind, so the fallback is tunable too
+        fb_params = self.params.paramset(fb_table) if fb.kind != self.ctrl_kind and any(
+            t.name == fb_table for t in tables_of(self.params)) else fb.params
+        self.controller = fb.cls(fb_params, self.params.paramset("vehicle"))
         self.fallback_active = True
-        self.report(SEV_CRITICAL, f"controller {self.preset.name} {why}: switched to {fb.name} until commanded "
-                                  f"otherwise")
+        self.report(SEV_CRITICAL, f"controller {self.controller_name} {why}: switched to {fb.name} until "
+                                  f"commanded otherwise")
 
     def clear_fallback(self) -> None:
         """Go back to the configured controller (a ground-station command, or a new controller choice)."""
         if self.fallback_active:
-            self.controller = self.preset.cls(self.params.paramset(self._ctrl_table), self.params.paramset("vehicle"))
+            self.controller = self._ctrl_cls(self.params.paramset(self._ctrl_table), self.params.paramset("vehicle"))
             self.fallback_active = False
-            self.report(SEV_NOTICE, f"controller back to {self.preset.name}")
+            self.report(SEV_NOTICE, f"controller back to {self.controller_name}")
 
     def _on_param(self, table: str, ps: ParamSet) -> None:
-        if table == self._ctrl_table and not self.fallback_active:
-            self.controller.set_params(ps)
+        if table == type(self.controller).TABLE.name and ps.table is type(self.controller).TABLE:
+            self.controller.set_params(ps)  # the running controller (the fallback too) retuned at once
         elif table == "vehicle":
-            self.controller = self.preset.cls(self.params.paramset(self._ctrl_table), ps)
+            ctrl = type(self.controller)
+            self.controller = ctrl(self.controller.p, ps)
         elif table == "autopilot":
             self.target_course_rad = ps.target_course_rad
+        elif table == "control":
+            self.select_controller(ps.kind)
 
     def set_mode(self, mode: str) -> None:
         if mode not in MODES:
@@ -180,11 +243,20 @@ class Autopilot:
             self.hold_course_rad = self.last_attitude[1] if self.last_attitude else None
         if mode != self.mode:
             self.controller.reset()
+            held = ""
+            if mode == "HOLD":
+                held = (f": holding {rad_to_deg(wrap_2pi(self.hold_course_rad)):.1f} deg" if self.hold_course_rad
+                        is not None else ": holding the course of the next ATTITUDE")
+            self.mode = mode
+            self.report(SEV_NOTICE, f"mode {mode}{held}")
         self.mode = mode
 
     def set_armed(self, armed: bool) -> None:
         if armed and not self.armed:
             self.controller.reset()
+        if bool(armed) != self.armed:
+            self.armed = bool(armed)
+            self.report(SEV_NOTICE, "armed" if armed else "disarmed: rudder neutral")
         self.armed = bool(armed)
 
     def on_attitude(self, t_s: float, course_rad: float, yaw_rate_rad_s: float) -> float | None:
@@ -279,7 +351,7 @@ class Service:
     """The event loop: the vehicle link first, then other endpoints, then periodic work."""
 
     def __init__(self, cfg: ServiceConfig, tlog_path: Path | None = None, trace_path: Path | None = None,
-                 watch_fds: tuple[int, ...] = ()) -> None:
+                 watch_fds: tuple[int, ...] = (), gcs_tlog_path: Path | None = None) -> None:
         from . import mavlink_link
 
         self.M = mavlink_link.mavlink
@@ -296,6 +368,14 @@ class Service:
         self.tlog = mavlink_link.Tlog(tlog_path) if tlog_path else None  # after the link opened
         self.vehicle.tlog = self.tlog
         self.endpoints: list = []  # ground stations etc.: objects with .fd and .service_poll(service, budget)
+        self.vehicle_msgs: dict = {}  # the last message of each type from the vehicle (relayed to ground stations)
+        self._endpoint_due = 0.0
+        self.gcs = None
+        if cfg.gcs_url:
+            from .gcs import GroundStation
+
+            self.gcs = GroundStation(self, cfg.gcs_url, cfg.gcs_key, cfg.gcs_sign_state, gcs_tlog_path)
+            self.endpoints.append(self.gcs)
         self.watch_fds = tuple(watch_fds)
         self._wake_r: int | None = None
         self.stop_requested = False
@@ -342,7 +422,7 @@ class Service:
         ap = self.autopilot
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (M.MAV_MODE_FLAG_SAFETY_ARMED if ap.armed else 0)
         self.vehicle.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_ONBOARD_CONTROLLER, M.MAV_AUTOPILOT_INVALID,
-                                                      base, MODES.index(ap.mode), M.MAV_STATE_ACTIVE, 3))
+                                                      base, MODE_NUMBERS[ap.mode], M.MAV_STATE_ACTIVE, 3))
 
     def _on_vehicle(self, msg, t0_ns: int) -> None:
         t = msg.get_type()
@@ -351,6 +431,7 @@ class Service:
                 lk.target_compid and msg.get_srcComponent() != lk.target_compid):
             self.dropped["wrong_source"] += 1  # another system or component on the same link
             return
+        self.vehicle_msgs[t] = msg
         if not self.vehicle_seen:
             self.vehicle_seen = True
             self._heartbeat()  # let the vehicle know at once that someone is listening
@@ -465,6 +546,8 @@ class Service:
             t = min(t, dl + 1e-3)
         if self.att_watch.stale and self.commanding:
             t = min(t, self._next_neutral)
+        if self.endpoints:
+            t = min(t, self._endpoint_due)
         return max(0.0, min(0.5, t - now))
 
     def _periodic(self) -> None:
@@ -482,6 +565,12 @@ class Service:
                 print(f"{PROG}: warning: no message from the vehicle for {lk.vehicle_timeout_s:g} s "
                       f"(link lost?)", file=sys.stderr, flush=True)
             self.link_lost_reported = lost
+        due = now + 0.5
+        for e in self.endpoints:  # ground stations: heartbeat, telemetry, paced parameter lists
+            tick = getattr(e, "service_periodic", None)
+            if tick is not None:
+                due = min(due, tick(self, now))
+        self._endpoint_due = due
 
     def run(self) -> None:
         self._cpu0 = time.process_time()
@@ -507,6 +596,11 @@ class Service:
         if self.tlog is not None:
             self.tlog.close()
         self.vehicle.close()
+        for e in self.endpoints:
+            try:
+                e.close()
+            except OSError:
+                pass
 
     def stats(self) -> dict:
         lat = sorted(self.latency_ns)
@@ -528,7 +622,9 @@ class Service:
                                "max": lat[-1] / 1000.0 if lat else float("nan")},
                 "sent": dict(self.vehicle.sent), "received": dict(self.vehicle.received),
                 "bad_packets": self.vehicle.bad, "unknown_packets": self.vehicle.unknown,
-                "rejected_datagrams": self.vehicle.rejected, "warnings": dict(self.warn.counts)}
+                "rejected_datagrams": self.vehicle.rejected, "warnings": dict(self.warn.counts),
+                "controller_kind": ap.ctrl_kind, "target_course_deg": rad_to_deg(ap.target_course_rad),
+                "gcs": self.gcs.stats() if self.gcs is not None else None}
 
 
 # -- command line -------------------------------------------------------------------------------------
@@ -556,6 +652,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trace", type=Path, default=None, help="write one CSV row per command (time, rudder, signals)")
     p.add_argument("--stats", type=Path, default=None, help="write a JSON summary here at exit")
     p.add_argument("--exit-on-stdin-eof", action="store_true", help="stop when standard input closes")
+    g = p.add_argument_group("ground station (docs/ground-station.md)")
+    gcs = g.add_mutually_exclusive_group()
+    gcs.add_argument("--gcs", default=None, metavar="URL",
+                     help=f"ground-station link: udpout:HOST:PORT sends to a ground station, udpin:HOST:PORT listens "
+                          f"(default: the config's gcs_url, {DEFAULT_GCS_URL})")
+    gcs.add_argument("--no-gcs", action="store_true", help="no ground-station link")
+    g.add_argument("--gcs-key-file", default=None, metavar="FILE",
+                   help="MAVLink 2 signing on the GCS link: 32 raw bytes or a passphrase (as MAVProxy's "
+                        "'signing key PASSPHRASE')")
+    g.add_argument("--gcs-sign-state-file", default=None, metavar="FILE",
+                   help="where the signing timestamp persists (default: signing-state.json beside the params file)")
+    g.add_argument("--gcs-tlog", type=Path, default=None, help="write the GCS link's MAVLink traffic here (.tlog)")
     return p
 
 
@@ -569,9 +677,11 @@ def main(argv: list[str] | None = None) -> int:
             sets.append(f"autopilot.target_course_deg={args.target_deg!r}")
         cfg = load_service_config(args.config, vehicle=args.vehicle, controller=args.controller,
                                   gains_scenario=args.gains_scenario, vehicle_model=args.vehicle_model,
-                                  params_file=args.params_file, sets=sets)
+                                  params_file=args.params_file, sets=sets,
+                                  gcs_url="none" if args.no_gcs else args.gcs, gcs_key_file=args.gcs_key_file,
+                                  gcs_sign_state_file=args.gcs_sign_state_file)
         watch = (sys.stdin.fileno(),) if args.exit_on_stdin_eof else ()
-        service = Service(cfg, args.tlog, args.trace, watch)
+        service = Service(cfg, args.tlog, args.trace, watch, args.gcs_tlog)
     except UsvError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return 2
@@ -581,7 +691,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = service.autopilot
     print(f"{PROG}: {cfg.preset.name} ({cfg.preset.kind}), {ap.mode}{' armed' if ap.armed else ''}, target "
           f"{rad_to_deg(ap.target_course_rad):g} deg, rudder by {service.actuator.name} on servo "
-          f"{cfg.store.paramset('servo').channel}, vehicle {cfg.vehicle_url}", file=sys.stderr, flush=True)
+          f"{cfg.store.paramset('servo').channel}, vehicle {cfg.vehicle_url}, ground station "
+          f"{cfg.gcs_url or 'none'}{' (signed)' if cfg.gcs_key else ''}", file=sys.stderr, flush=True)
     try:
         service.run()
     except KeyboardInterrupt:

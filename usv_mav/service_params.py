@@ -20,6 +20,7 @@ import yaml
 
 from .errors import ConfigError, UsageError
 from .failsafe import FAILSAFE_PARAMS
+from .gcs_params import GCS_PARAMS
 from .params import Param, ParamSet, ParamTable, deg
 
 LINK_PARAMS = ParamTable("link", [
@@ -70,10 +71,13 @@ AUTOPILOT_PARAMS = ParamTable("autopilot", [
           "target_course_deg).", kind="choice", choices=("MANUAL", "HOLD", "AUTO")),
     Param("start_armed", "AP_ARMED", True, None, None, "-",
           "Armed at start (a disarmed autopilot sends no rudder command).", kind="bool"),
-    deg("target_course_deg", "AP_TARGET", 10.0, -360.0, 360.0, "deg", "Target course in AUTO."),
-], doc="Autopilot state at start (the ground-station link that changes it comes later).")
+    deg("target_course_deg", "AP_TARGET", 10.0, -360.0, 360.0, "deg",
+        "Target course in AUTO at start; setting it sets the target at once (MAV_CMD_CONDITION_YAW sets the "
+        "target too, without changing this parameter)."),
+], doc="Autopilot state at start; a ground station changes mode, arming and target at run time "
+       "(docs/ground-station.md).")
 
-SERVICE_TABLES = (LINK_PARAMS, ACTUATOR_PARAMS, SERVO_PARAMS, AUTOPILOT_PARAMS, FAILSAFE_PARAMS)
+SERVICE_TABLES = (LINK_PARAMS, ACTUATOR_PARAMS, SERVO_PARAMS, AUTOPILOT_PARAMS, FAILSAFE_PARAMS, GCS_PARAMS)
 
 
 class ServoMap:

@@ -35,6 +35,7 @@ from .errors import PortInUseError, UsageError, UsvError
 from .sim import RunResult, TraceRecorder, finish, trace_row
 
 STOP_WAIT_S = 5.0
+DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # as usv_mav.service.DEFAULT_GCS_URL
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -59,6 +60,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "'loss=0.2,delay_ms=20,jitter_ms=10,seed=1' or 'outage=8-10' (docs/reliability.md)")
     g.add_argument("--autopilot-config", type=Path, default=None,
                    help="service YAML to start from (default: configs/autopilot.yaml)")
+    gcs = g.add_mutually_exclusive_group()
+    gcs.add_argument("--gcs", default=None, metavar="URL",
+                     help="the autopilot's ground-station link (docs/ground-station.md); usv-sitl run brings up "
+                          f"{DEFAULT_GCS_URL} by default, where MAVProxy and QGroundControl listen")
+    gcs.add_argument("--no-gcs", action="store_true", help="no ground-station link")
+    g.add_argument("--gcs-key-file", default=None, metavar="FILE",
+                   help="sign the ground-station link (MAVLink 2 signing): 32 raw bytes or a passphrase")
+    g.add_argument("--params-file", type=Path, default=None,
+                   help="the autopilot persists parameters set from a ground station here, and loads them at the "
+                        "next start (default: nowhere, every run starts from the files it was given)")
 
 
 def _port(text: str) -> int:
@@ -111,7 +122,7 @@ def _write_inputs(d: Path, scenario: Scenario, preset: Preset, url: str, args) -
         raise UsageError(f"--autopilot-config = {str(base_path)!r}: expected a YAML mapping")
     cfg = dict(base)
     cfg.update({"vehicle": url, "controller": str(preset_yaml), "gains_scenario": None,
-                "vehicle_model": str(vehicle_yaml), "params_file": None})
+                "vehicle_model": str(vehicle_yaml), "params_file": None, "gcs_url": None})
     ap = dict(cfg.get("autopilot") or {})
     ap.update({"start_mode": "AUTO", "start_armed": True,
                "target_course_deg": float(scenario.run.edge["target_course_deg"])})
@@ -197,6 +208,36 @@ def _run_processes(vehicle_argv: list[str], autopilot_argv: list[str], d: Path, 
             veh.stop()
         ap.stop()
     return interrupted
+
+
+def _gcs_argv(args, base: Path) -> list[str]:
+    """The autopilot's ground-station options: on by default for ``usv-sitl run`` only (``compare`` and library
+    callers get none unless they ask), validated here so a bad one is one line before anything starts."""
+    from .mavlink_link import parse_url
+
+    url = _opt(args, "gcs")
+    if _opt(args, "no_gcs"):
+        url = None
+    elif url is None and _opt(args, "command") == "run":
+        url = DEFAULT_GCS_URL
+    out = []
+    if url is None:
+        out.append("--no-gcs")
+    else:
+        if parse_url(url, "--gcs")[0] not in ("udpin", "udpout"):
+            raise UsageError(f"--gcs = {url!r}: expected udpout:HOST:PORT (send to a ground station, default "
+                             f"{DEFAULT_GCS_URL}) or udpin:HOST:PORT (listen for ground stations)")
+        out += ["--gcs", url, "--gcs-tlog", str(base / "gcs.tlog")]
+    key = _opt(args, "gcs_key_file")
+    if key:
+        from .gcs_signing import load_key
+
+        load_key(key, "--gcs-key-file")
+        out += ["--gcs-key-file", str(Path(key).resolve())]
+    pfile = _opt(args, "params_file")
+    if pfile:
+        out += ["--params-file", str(Path(pfile).resolve())]
+    return out
 
 
 # -- the result -----------------------------------------------------------------------------------------
@@ -292,7 +333,7 @@ def run_sitl(scenario: Scenario, preset: Preset, out_dir: Path | None, args=None
             vehicle_argv += ["--set", f"servo.{k}={json.dumps(val)}"]
         autopilot_argv = [py, "-m", "usv_mav.service", "--config", str(files["autopilot"]), "--tlog", str(tlog),
                           "--trace", str(d / "autopilot-trace.csv"), "--stats", str(d / "autopilot-stats.json"),
-                          "--exit-on-stdin-eof"]
+                          "--exit-on-stdin-eof"] + _gcs_argv(args, base)
         for stale in ("vehicle-trace.csv", "autopilot-trace.csv", "vehicle-stats.json", "autopilot-stats.json"):
             (d / stale).unlink(missing_ok=True)
         t0 = time.monotonic()
