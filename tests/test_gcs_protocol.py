@@ -104,6 +104,14 @@ def nvf(c: GcsClient, name: str, timeout: float = 5.0) -> float:
     return c.wait(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == name, timeout).value
 
 
+def bandwidth(c: GcsClient) -> tuple[float, float]:
+    """(w_n, e_course [deg]) from one NAMED_VALUE_FLOAT batch (one control step)."""
+    wn = c.wait(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "w_n")
+    e = [m for m in c.received if m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "e_course"
+         and m.time_boot_ms == wn.time_boot_ms]
+    return wn.value, e[-1].value
+
+
 def read(c: GcsClient, name: str = "", index: int = -1):
     c.send(M.MAVLink_param_request_read_message(1, 191, name.encode(), index))
 
@@ -214,16 +222,18 @@ def test_out_of_range_set_answers_the_old_value_and_says_why(boat, name, value, 
 
 def test_accepted_set_is_echoed_to_every_ground_station_takes_effect_and_persists(boat):
     a, b = boat.client(), boat.client()
-    assert 0.32 < nvf(a, "w_n") < 0.34  # near zero course error the bandwidth sits at VB_WN_MIN = 0.3255
+    # vbac's continuous bandwidth: w_n = VB_WN_MIN + (VB_WN_MAX - VB_WN_MIN) min(|e| / VB_E_SW, 1)
+    wn, e = bandwidth(a)
+    assert wn == pytest.approx(0.3255 + (0.5 - 0.3255) * min(abs(e) / 10.0, 1.0), abs=2e-4)
     b.mark()
     a.send(M.MAVLink_param_set_message(1, 191, b"VB_WN_MIN", 0.4, M.MAV_PARAM_TYPE_REAL32))
     for c in (a, b):  # broadcast, so both lists stay right
         pv = c.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "VB_WN_MIN")
         assert pv.param_value == pytest.approx(0.4, abs=1e-7) and pv.param_index == IDS.index("VB_WN_MIN")
     a.mark()
-    wn = nvf(a, "w_n")
-    print(f"w_n after VB_WN_MIN = 0.4: {wn:.5f}")
-    assert 0.399 < wn < 0.41  # the controller uses it at once
+    wn, e = bandwidth(a)
+    print(f"w_n after VB_WN_MIN = 0.4: {wn:.5f} at a course error of {e:.3f} deg")
+    assert wn == pytest.approx(0.4 + (0.5 - 0.4) * min(abs(e) / 10.0, 1.0), abs=2e-4)  # in effect at once
     saved = json.loads((boat.d / "params.json").read_text())["params"]
     assert saved["VB_WN_MIN"] == 0.4  # persisted as the value the ground station meant, not float32's neighbour
     a.send(M.MAVLink_param_set_message(1, 191, b"VB_WN_MIN", 0.3255, M.MAV_PARAM_TYPE_REAL32))
