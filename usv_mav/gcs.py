@@ -48,6 +48,8 @@ CAPABILITIES = (M.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT | M.MAV_PROTOCOL_CAPABILIT
 STATUSTEXT_MAX = 200
 FTP_NAK, FTP_ERR_UNKNOWN_COMMAND = 129, 7
 PARAMS_PER_PUMP = 32      # PARAM_VALUEs sent per loop iteration at most: the vehicle is never kept waiting
+POLL_BUDGET_S = 0.005     # ground-station work per loop iteration, about (the vehicle link is polled first)
+RECV_CHUNK = 8            # datagrams read between two looks at the clock
 RETRANSMIT_WINDOW_S = 5.0
 HEALTH_HOLD_S = 5.0       # a fault or a DENIED rudder command marks the health bit bad for this long
 NVF_SPECIAL = {"wn_rad_per_s": "w_n"}
@@ -82,8 +84,11 @@ def f32_shortest(x: float) -> float:
     want = _F32.pack(f)
     for digits in range(1, 10):
         s = float(f"{f:.{digits}g}")
-        if _F32.pack(s) == want:
-            return s
+        try:
+            if _F32.pack(s) == want:
+                return s
+        except OverflowError:  # rounded past float32's largest value
+            continue
     return f
 
 
@@ -110,7 +115,8 @@ class ParamProtocol:
         self.store = gcs.service.store
         self.streams: dict[tuple[str, int], list] = {}  # requester -> [ids, next index, start mono, sent]
         self.counts = {"lists": 0, "reads": 0, "sets_accepted": 0, "sets_rejected": 0, "unknown": 0,
-                       "values_sent": 0}
+                       "values_sent": 0, "saves": 0, "save_errors": 0}
+        self._unsaved: list[str] = []  # accepted in this poll: persisted once, then answered
 
     # -- messages ------------------------------------------------------------------------------------
     def value(self, mav_id: str, index: int | None = None, count: int | None = None):
@@ -176,7 +182,23 @@ class ParamProtocol:
             self.gcs.say("warning", f"PARAM_SET {why}; {mav_id} kept at {self._shown(mav_id)}")
             return
         self.counts["sets_accepted"] += 1
-        self.gcs.link.send(self.value(mav_id))  # to every ground station: they all keep an up-to-date list
+        if mav_id not in self._unsaved:
+            self._unsaved.append(mav_id)
+
+    def commit(self) -> None:
+        """Persist the values accepted in this poll (one atomic write), then answer every ground station with
+        each new value: an answered value is always in the file, whenever the power goes."""
+        if not self._unsaved:
+            return
+        ids, self._unsaved = self._unsaved, []
+        try:
+            self.store.save()
+            self.counts["saves"] += 1
+        except OSError as exc:
+            self.counts["save_errors"] += 1
+            self.gcs.say("error", f"parameter file: cannot write ({exc.strerror or exc}): the new values are in "
+                                  f"effect but will not survive a restart")
+        self.gcs.link.send([self.value(i) for i in ids])  # to all: every ground station keeps its list right
 
     def _shown(self, mav_id: str) -> str:
         v = self.store.get(mav_id)
@@ -193,7 +215,7 @@ class ParamProtocol:
         table = next(t.name for t in tables_of(st) if mav_id in t.by_mav)
         candidate = st.paramset(table).replace(p.mav, **{p.key: edge})
         self.gcs.check_candidate(table, candidate)
-        st.set_edge(mav_id, edge)
+        st.set_edge(mav_id, edge, persist=False)  # persisted by commit() before it is answered
 
     # -- pacing --------------------------------------------------------------------------------------
     def pump(self, now: float) -> float | None:
@@ -258,21 +280,32 @@ class GroundStation:
 
     # -- service endpoint API ------------------------------------------------------------------------
     def service_poll(self, service, budget: int) -> None:
-        msgs = self.link.recv(budget)
-        if self.link.new_peers:  # a ground station heard for the first time learns at once who we are
-            self.link.send(self._m_heartbeat(), [a for a in self.link.new_peers if a != self.link.fixed])
-            self.link.new_peers.clear()
-        for m, addr in msgs:
-            self.last_heard_mono = self.link.last_rx_mono
-            self._deferred = []
-            try:
-                self.handle(m, addr)
-            except (ParamError, ConfigError, ValueError, TypeError, OverflowError, struct.error) as exc:
-                service.warn("gcs_input", f"ground station {addr[0]}:{addr[1]}: {m.get_type()} ignored: {exc}")
-            finally:
-                texts, self._deferred = self._deferred, None
-                for sev, text in texts:
-                    self._on_event(sev, text)
+        """Handle what the ground stations sent, at most ``budget`` datagrams and about POLL_BUDGET_S of work,
+        so a flood cannot keep the vehicle waiting: what is left is read after the vehicle's next turn.
+        Accepted parameter sets are persisted once for the whole batch, and answered after that."""
+        t_end = time.perf_counter() + POLL_BUDGET_S
+        done = 0
+        while True:
+            n = min(RECV_CHUNK, budget - done)
+            msgs = self.link.recv(n)
+            done += n
+            if self.link.new_peers:  # a ground station heard for the first time learns at once who we are
+                self.link.send(self._m_heartbeat(), [a for a in self.link.new_peers if a != self.link.fixed])
+                self.link.new_peers.clear()
+            for m, addr in msgs:
+                self.last_heard_mono = self.link.last_rx_mono
+                self._deferred = []
+                try:
+                    self.handle(m, addr)
+                except (ParamError, ConfigError, ValueError, TypeError, OverflowError, struct.error) as exc:
+                    service.warn("gcs_input", f"ground station {addr[0]}:{addr[1]}: {m.get_type()} ignored: {exc}")
+                finally:
+                    texts, self._deferred = self._deferred, None
+                    for sev, text in texts:
+                        self._on_event(sev, text)
+            if self.link.drained or done >= budget or time.perf_counter() >= t_end:
+                break
+        self.params.commit()
 
     def wake(self) -> None:
         self._next = 0.0
@@ -527,7 +560,9 @@ class GroundStation:
             else:
                 base = ap.last_attitude[1]
             target = base + deg_to_rad(offset)
-        ap.set_target_course(wrap_2pi(target))
+        ap.set_target_course(wrap_2pi(target), report=False)
+        where = "" if ap.mode == "AUTO" else f" (tracked in AUTO; now {ap.mode})"
+        self._on_event(SEV["info"], f"target course {rad_to_deg(ap.target_course_rad):.1f} deg{where}")
         return M.MAV_RESULT_ACCEPTED, None
 
     def _c_request_message(self, p, m, addr):

@@ -92,6 +92,7 @@ class GcsLink:
         self.sent: dict[str, int] = {}
         self.send_errors = 0
         self.last_rx_mono: float | None = None
+        self.drained = True
         self._dups: "OrderedDict[tuple, float]" = OrderedDict()
         self.tlog = Tlog(tlog_path) if tlog_path else None
 
@@ -100,12 +101,15 @@ class GcsLink:
         """Up to ``budget`` datagrams read now; returns the (message, sender address) pairs that passed."""
         out = []
         now = time.monotonic()
+        self.drained = False
         for _ in range(max(1, budget)):
             try:
                 data, addr = self.sock.recvfrom(65535)
             except (BlockingIOError, InterruptedError):
+                self.drained = True
                 break
             except OSError:
+                self.drained = True
                 break  # e.g. ECONNREFUSED reported for an earlier send: nothing to read
             self.datagrams += 1
             addr = (addr[0], addr[1])

@@ -198,11 +198,12 @@ class Autopilot:
         self.fallback_active = False
         self.report(SEV_NOTICE, f"controller {self.controller_name} (was {was})")
 
-    def set_target_course(self, course_rad: float) -> None:
+    def set_target_course(self, course_rad: float, report: bool = True) -> None:
         """The course to track in AUTO (MAV_CMD_CONDITION_YAW)."""
         self.target_course_rad = course_rad
-        where = "" if self.mode == "AUTO" else f" (tracked in AUTO; now {self.mode})"
-        self.report(SEV_INFO, f"target course {rad_to_deg(course_rad):.1f} deg{where}")
+        if report:
+            where = "" if self.mode == "AUTO" else f" (tracked in AUTO; now {self.mode})"
+            self.report(SEV_INFO, f"target course {rad_to_deg(course_rad):.1f} deg{where}")
 
     def _switch_to_fallback(self, why: str) -> None:
         fb = self.fallback_preset
