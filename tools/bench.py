@@ -9,6 +9,10 @@ sitl section:
   * ATTITUDE-in -> servo-command-out latency in realtime mode, measured on the autopilot's side: from the
     moment the ATTITUDE datagram is readable (select returns) to the moment the rudder command has been
     written to the socket, p50/p99/max over every ATTITUDE of a realtime run.
+flood section:
+  * the same latency while a ground station floods the service's GCS endpoint with --flood-hz messages a second
+    (half COMMAND_LONG REQUEST_MESSAGE, the rest PARAM_REQUEST_READ by index with a PARAM_REQUEST_LIST every
+    tenth message), beside a run without it.
 core section: tools/bench_core.py (controller update cost, in-process simulation speed).
 
 Prints a table, then the same numbers as JSON (also written to --json FILE).
@@ -26,7 +30,82 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-TARGETS = {"lockstep_rtf_min": 100.0, "latency_p99_us_max": 2000.0}
+TARGETS = {"lockstep_rtf_min": 100.0, "latency_p99_us_max": 2000.0, "flood_latency_p99_us_max": 5000.0}
+
+
+def flood_section(duration_s: float, flood_hz: float, preset_name: str = "vbac") -> dict:
+    """Realtime SITL with and without a ground station flooding the GCS endpoint at ``flood_hz``."""
+    import socket
+    import threading
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from usv_mav import config
+    from usv_mav.mavlink_link import free_udp_port
+    from usv_mav.sitl import run_sitl
+
+    scen = config.load_scenario("weak").with_overrides(duration_s=duration_s, control_rate_hz=50.0)
+    preset = config.load_preset(preset_name, scen.name)
+    out = {"preset": preset_name, "duration_s": duration_s, "flood_hz": flood_hz}
+    for label, rate in (("quiet", 0.0), ("flooded", flood_hz)):
+        port = free_udp_port()
+        stop = threading.Event()
+        sent = [0]
+
+        def flood() -> None:
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            enc = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+            def msg(i: int):  # never byte-identical within the link's 2 s duplicate window
+                if i % 2 == 0:
+                    return mavlink.MAVLink_command_long_message(1, 0, mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                                mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION, i, 0, 0, 0,
+                                                                0, 0)
+                if i % 10 == 1:
+                    return mavlink.MAVLink_param_request_list_message(1, 0)
+                return mavlink.MAVLink_param_request_read_message(1, 0, b"", i % 89)
+
+            t_next = time.monotonic()
+            i = 0
+            while not stop.is_set():
+                data = msg(i).pack(enc)
+                enc.seq = (enc.seq + 1) % 256
+                try:
+                    sock.sendto(data, ("127.0.0.1", port))
+                    sent[0] += 1
+                except OSError:
+                    pass
+                i += 1
+                t_next += 1.0 / rate
+                time.sleep(max(0.0, t_next - time.monotonic()))
+            sock.close()
+
+        th = threading.Thread(target=flood, daemon=True) if rate > 0 else None
+        if th is not None:
+            th.start()
+        try:
+            res = run_sitl(scen, preset, None, argparse.Namespace(clock="realtime", gcs=f"udpin:127.0.0.1:{port}"))
+        finally:
+            stop.set()
+            if th is not None:
+                th.join(2.0)
+        ast = res.sitl["autopilot"]
+        out[label] = {**ast["latency_us"], "flood_sent": sent[0], "flood_rate_hz": sent[0] / duration_s,
+                      "commands": ast.get("commands"), "attitudes": ast.get("attitudes"),
+                      "gcs": ast.get("gcs"),
+                      "itae_deg_s2": res.summary["itae_deg_s2"]}
+    return out
+
+
+def format_flood(res: dict) -> str:
+    lines = [f"ground-station flood (realtime SITL, {res['preset']}, {res['duration_s']:g} s, GCS flooded at "
+             f"{res['flood_hz']:g} msg/s)"]
+    for label in ("quiet", "flooded"):
+        r = res[label]
+        lines.append(f"  {label:<8} latency p50 {r['p50']:.0f} us, p99 {r['p99']:.0f} us, max {r['max']:.0f} us over "
+                     f"{r['samples']} commands; flood {r['flood_rate_hz']:.0f} msg/s; ITAE {r['itae_deg_s2']:.2f}")
+    lines.append(f"  target: p99 < {TARGETS['flood_latency_p99_us_max']:g} us under the flood")
+    return "\n".join(lines)
 
 
 def sitl_section(latency_s: float, presets: list[str]) -> dict:
@@ -79,7 +158,9 @@ def format_sitl(res: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--section", choices=("core", "sitl", "all"), default="all")
+    p.add_argument("--section", choices=("core", "sitl", "flood", "all"), default="all")
+    p.add_argument("--flood-hz", type=float, default=500.0, help="ground-station flood rate [msg/s]")
+    p.add_argument("--flood-s", type=float, default=20.0, help="length of each flood-section run [s]")
     p.add_argument("--json", type=Path, default=None, help="also write the JSON here")
     p.add_argument("--latency-s", type=float, default=20.0, help="length of the realtime run [s]")
     p.add_argument("--presets", default="vbac,pid-paper", help="presets for the lockstep runs (first: latency)")
@@ -94,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.section in ("sitl", "all"):
         res["sitl"] = sitl_section(args.latency_s, [s for s in args.presets.split(",") if s])
         tables.append(format_sitl(res["sitl"]))
+    if args.section in ("flood", "all"):
+        res["flood"] = flood_section(args.flood_s, args.flood_hz)
+        tables.append(format_flood(res["flood"]))
     print("\n\n".join(tables))
     text = json.dumps(res, indent=1)
     print(text)
