@@ -6,6 +6,12 @@ vehicle: /dev/ttyAMA0,921600     # or udpin:0.0.0.0:14551 behind mavlink-router 
 controller: vbac
 vehicle_model: lanxin            # REPRESENTATIVE values: identify your boat's K, T, alpha first
 params_file: /var/lib/usv-autopilot/params.json
+# The ground station: over the companion's network (Wi-Fi, LTE, a radio bridge). udpout sends to the laptop
+# running QGroundControl or MAVProxy (its address here); udpin:0.0.0.0:14550 listens and answers whoever
+# connects. Sign the link at sea: the key file holds a passphrase (MAVProxy: signing key PASSPHRASE), mode 600.
+gcs_url: udpout:192.168.1.100:14550
+gcs_key_file: /etc/usv-autopilot/signing.key
+gcs_sign_state_file: /var/lib/usv-autopilot/signing-state.json
 link:
   sysid: 1
   compid: 191
@@ -22,6 +28,9 @@ servo:
   angle_max_deg: 35.0            # measured rudder angle at pwm_max_us
   reversed: false                # = SERVOn_REVERSED
 autopilot:
-  start_mode: AUTO
-  start_armed: true
+  start_mode: MANUAL             # with a ground station: arm and choose the mode from it
+  start_armed: false
   target_course_deg: 10.0
+gcs:
+  param_rate_hz: 20.0            # a telemetry radio is slow: a paced parameter list does not flood it
+  signals_hz: 1.0
