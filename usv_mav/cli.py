@@ -303,6 +303,11 @@ def cmd_tune(args) -> int:
     print(f"tuned {preset.kind} on {scenario.name}: ITAE {result.best_value:.2f} deg*s^2 after "
           f"{result.evaluations} evaluations (seed {args.seed}"
           + (f"; constraints: {constraints}, penalised ITAE if violated" if constraints else "") + f"): {gains}")
+    if result.check:
+        c = result.check
+        print(f"check (re-run, unpenalised): ITAE {c['itae_deg_s2']:.2f} deg*s^2, rudder TV {c['rudder_tv_deg']:.0f} "
+              f"deg, limit cycle {'yes' if c['limit_cycle'] else 'no'}: constraints "
+              f"{'met' if c['constraints_met'] else 'NOT MET (no feasible point found within the budget)'}")
     if args.out:
         tune.write_preset(args.out, preset, result, scenario.name, args.name, entry=args.entry)
         print(f"wrote {args.out}")

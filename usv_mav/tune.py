@@ -34,6 +34,7 @@ class TuneResult:
     seed: int = 0
     max_rudder_tv_deg: float | None = None
     no_limit_cycle: bool = False
+    check: dict = field(default_factory=dict)  # constrained searches: the best point re-run, unpenalised
 
 
 def _to_unit(tun, value: float) -> float:
@@ -251,9 +252,28 @@ def tune_preset(preset: Preset, scenario: Scenario, budget: int = 120, starts: i
         print(file=sys.stderr)
     i_best = min(range(len(results)), key=lambda i: results[i][1])
     x, v, _ = results[i_best]
+    check = (constraint_check(preset, scenario, objective.params_at(x), max_rudder_tv_deg, no_limit_cycle)
+             if (max_rudder_tv_deg or no_limit_cycle) else {})
     return TuneResult(objective.params_at(x), v, sum(r[2] for r in results),
                       [{"start": i, "itae_deg_s2": r[1], "evaluations": r[2], **objective.params_at(r[0])}
-                       for i, r in enumerate(results)], budget, starts, seed, max_rudder_tv_deg, no_limit_cycle)
+                       for i, r in enumerate(results)], budget, starts, seed, max_rudder_tv_deg, no_limit_cycle,
+                      check)
+
+
+def constraint_check(preset: Preset, scenario: Scenario, values: dict, max_rudder_tv_deg: float | None,
+                     no_limit_cycle: bool) -> dict:
+    """Re-run the given gains (not counted in the budget) and say whether they meet the constraints: the
+    unpenalised ITAE, the rudder travel, the calm-water limit-cycle verdict, and constraints_met."""
+    from .cli import calm_scenario
+    from .metrics import is_limit_cycle
+    from .sim import run_inprocess
+
+    ctrl = preset.cls(preset.params.replace("<check>", **values), scenario.vehicle)
+    s = run_inprocess(scenario, preset, ctrl).summary
+    lc = is_limit_cycle(run_inprocess(calm_scenario(scenario), preset, ctrl).summary)
+    met = (not max_rudder_tv_deg or s["rudder_tv_deg"] <= max_rudder_tv_deg) and not (no_limit_cycle and lc)
+    return {"itae_deg_s2": float(f"{s['itae_deg_s2']:.6g}"), "rudder_tv_deg": float(f"{s['rudder_tv_deg']:.6g}"),
+            "limit_cycle": bool(lc), "constraints_met": bool(met)}
 
 
 def _progress(enabled: bool, done: int, total: int, best: float, elapsed_s: float = 0.0) -> None:
@@ -297,6 +317,8 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
         rec["max_rudder_tv_deg"] = float(result.max_rudder_tv_deg)
     if result.no_limit_cycle:
         rec["no_limit_cycle"] = True
+    if result.check:
+        rec["check"] = dict(result.check)
     tuning[key] = rec
     doc["tuning"] = tuning
     header = "# Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.\n"
