@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import socket
+import time
 
 import pytest
 
@@ -124,3 +125,51 @@ def test_mode_numbers_and_statustext_chunks():
     chunks = statustext(4, "y" * 120, 7)
     assert [(c.id, c.chunk_seq, len(c.text)) for c in chunks] == [(7, 0, 50), (7, 1, 50), (7, 2, 20)]
     assert [len(c.text) for c in statustext(4, "z" * 100, 8)] == [50, 50, 0]  # ended by an empty chunk
+
+
+def test_usv_sitl_run_brings_the_gcs_link_up_by_default_and_compare_does_not(tmp_path):
+    import argparse
+
+    from usv_mav.sitl import _gcs_argv
+
+    run = _gcs_argv(argparse.Namespace(command="run"), tmp_path)
+    assert run[:2] == ["--gcs", "udpout:127.0.0.1:14550"] and run[2:] == ["--gcs-tlog", str(tmp_path / "gcs.tlog")]
+    assert _gcs_argv(argparse.Namespace(command="compare"), tmp_path) == ["--no-gcs"]
+    assert _gcs_argv(None, tmp_path) == ["--no-gcs"]  # library callers (run_sitl from tests) get none
+    assert _gcs_argv(argparse.Namespace(command="run", no_gcs=True), tmp_path) == ["--no-gcs"]
+
+
+def test_usv_sitl_run_default_is_seen_on_14550(tmp_path):
+    """The real default: a listener on 127.0.0.1:14550, as MAVProxy's --master=udpin:127.0.0.1:14550 is."""
+    import select
+    import subprocess
+    import sys
+
+    from usv_mav.mavlink_link import mavlink as M
+
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("127.0.0.1", 14550))
+    except OSError as exc:
+        s.close()
+        pytest.skip(f"UDP 127.0.0.1:14550 is taken on this machine ({exc.strerror}): a ground station runs here")
+    try:
+        p = subprocess.Popen([sys.executable, "-m", "usv_mav.cli", "run", "--duration", "3", "--out",
+                              str(tmp_path / "run")], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
+        hb = None
+        deadline = time.monotonic() + 60
+        while hb is None and time.monotonic() < deadline and select.select([s], [], [], 1.0)[0] is not None:
+            if select.select([s], [], [], 0.0)[0]:
+                data = s.recv(65535)
+                parser = M.MAVLink(None)
+                parser.robust_parsing = True
+                hb = next((m for m in parser.parse_buffer(data) or [] if m.get_type() == "HEARTBEAT"), None)
+            if p.poll() is not None and not select.select([s], [], [], 0.0)[0]:
+                break
+        out = p.communicate(timeout=60)[0].decode()
+    finally:
+        s.close()
+    assert p.returncode == 0, out
+    assert hb is not None and (hb.type, hb.autopilot, hb.get_srcComponent()) == (M.MAV_TYPE_SURFACE_BOAT,
+                                                                                 M.MAV_AUTOPILOT_GENERIC, 191)
+    assert (tmp_path / "run" / "gcs.tlog").stat().st_size > 0

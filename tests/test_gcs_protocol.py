@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import signal
 import struct
 import subprocess
@@ -322,9 +323,13 @@ def test_unknown_and_bad_commands(boat):
 
 def test_modes_arming_and_reports(boat):
     c = boat.client()
+    course = math.degrees(c.wait(is_t("ATTITUDE")).yaw) % 360.0
     assert cmd(c, M.MAV_CMD_DO_SET_MODE, 1, 4).result == M.MAV_RESULT_ACCEPTED
-    assert "holding" in statustext(c, "mode HOLD")
+    held = float(re.search(r"holding (-?[0-9.]+) deg", statustext(c, "mode HOLD")).group(1))
+    assert abs(held - course) < 0.5  # the course of the moment HOLD was entered (ATTITUDE relayed at 10 Hz)
     assert heartbeat(c, lambda m: m.custom_mode == 4).base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    c.mark()
+    assert nvf(c, "target") == pytest.approx(held, abs=0.05)  # HOLD tracks the held course, not AP_TARGET
     c.send(M.MAVLink_set_mode_message(1, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 0))  # the SET_MODE message
     assert c.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == 11).result == M.MAV_RESULT_ACCEPTED
     statustext(c, "mode MANUAL")
@@ -451,7 +456,16 @@ def test_final_accounting(boat):
     """Runs last in this module: the service's counters, read from --stats at exit."""
     b = boat
     c = b.client()
-    assert c.wait(is_t("HEARTBEAT"))
+    assert heartbeat(c).system_status == M.MAV_STATE_ACTIVE
+    b.veh.terminate()  # the vehicle goes silent: armed with a stale ATTITUDE is CRITICAL, and says so
+    b.veh.wait(20)
+    assert "ATTITUDE stale" in statustext(c, "rudder to neutral")
+    hb = heartbeat(c, lambda m: m.system_status == M.MAV_STATE_CRITICAL, timeout=5.0)
+    assert hb.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
+    c.mark()
+    st = c.wait(is_t("SYS_STATUS"))
+    assert not st.onboard_control_sensors_health & M.MAV_SYS_STATUS_AHRS
+    assert not st.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
     stats = b.stop()
     b.stop = lambda: stats  # the fixture's teardown
     g = stats["gcs"]
