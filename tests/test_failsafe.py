@@ -155,3 +155,52 @@ def test_vehicle_link_outage_neutralises_rudder_then_recovers(tmp_path):
     assert settled_at <= 20.0 and after[-1][0] - t0 > settled_at + 2.0
     ast = json.loads((out / "sitl" / "autopilot-stats.json").read_text())
     assert ast["stale_episodes"] == 1 and ast["neutral_sends"] >= 1
+
+
+@pytest.mark.parametrize("action,mode_after", [("hold", "HOLD"), ("continue", "AUTO")])
+def test_silent_ground_station_triggers_fs_gcs_action(tmp_path, action, mode_after):
+    """A ground station heard once, then silent for FS_GCS_TMO: HOLD (or continue), reported; the vehicle
+    link is fed ATTITUDE at 50 Hz by this test throughout."""
+    import socket
+    import time
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from usv_mav.mavlink_link import free_udp_port
+
+    vport, gport = free_udp_port(), free_udp_port()
+    stats = tmp_path / "stats.json"
+    proc = subprocess.Popen([sys.executable, "-m", "usv_mav.service", "--vehicle", f"udpin:127.0.0.1:{vport}",
+                             "--gcs", f"udpin:127.0.0.1:{gport}", "--set", "failsafe.gcs_timeout_s=1.0",
+                             "--set", f"failsafe.gcs_action={action}", "--stats", str(stats),
+                             "--exit-on-stdin-eof"], stdin=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)}, cwd=tmp_path)
+    veh = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    gcs = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    venc = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    genc = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+    try:
+        t0 = time.monotonic()
+        k = 0
+        heard_at = None
+        while time.monotonic() - t0 < 8.0:
+            k += 1
+            veh.sendto(mavlink.MAVLink_attitude_message(1000 + 20 * k, 0, 0, 0.17, 0, 0, 0).pack(venc),
+                       ("127.0.0.1", vport))
+            venc.seq = (venc.seq + 1) % 256
+            if heard_at is None and time.monotonic() - t0 > 1.0:  # the ground station says hello once
+                gcs.sendto(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID,
+                                                             0, 0, 0, 3).pack(genc), ("127.0.0.1", gport))
+                heard_at = time.monotonic()
+            if heard_at is not None and time.monotonic() - heard_at > 3.0:
+                break
+            time.sleep(0.02)  # pacing the simulated vehicle at 50 Hz, not a wait for a result
+    finally:
+        _, err = proc.communicate(input="", timeout=30)
+        veh.close()
+        gcs.close()
+    assert proc.returncode == 0, err
+    st = json.loads(stats.read_text())
+    assert st["gcs_failsafes"] == 1 and st["mode"] == mode_after, (st["mode"], err)
+    assert "ground station silent for 1 s" in err

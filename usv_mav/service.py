@@ -387,6 +387,9 @@ class Service:
         self.commands = 0
         self.releases = 0
         self.neutral_sends = 0
+        self.gcs_lost = False
+        self.gcs_failsafes = 0
+        self._event_lines: dict[str, float] = {}
         self.acks = {"accepted": 0, "denied": 0, "other": 0}
         self.latency_ns = array("q")
         self._next_hb = 0.0
@@ -522,6 +525,14 @@ class Service:
         self._periodic()
 
     def _print_event(self, severity: int, text: str) -> None:
+        """Events on stderr (the journal on a boat): the same text at most once a second, so a ground station
+        hammering mode or arm commands cannot flood the log; every event still goes out as STATUSTEXT."""
+        now = time.monotonic()
+        if now - self._event_lines.get(text, -1e9) < 1.0:
+            return
+        if len(self._event_lines) > 256:
+            self._event_lines.clear()
+        self._event_lines[text] = now
         print(f"{PROG}: {'warning: ' if severity <= SEV_WARNING else ''}{text}", file=sys.stderr, flush=True)
 
     def _attitude_failsafe(self, now: float) -> None:
@@ -551,9 +562,30 @@ class Service:
             t = min(t, self._endpoint_due)
         return max(0.0, min(0.5, t - now))
 
+    def _gcs_failsafe(self, now: float) -> None:
+        """Ground station silent for FS_GCS_TMO (after one was heard): FS_GCS_ACT (continue, or HOLD)."""
+        heard = getattr(self.gcs, "last_heard_mono", None) if self.gcs is not None else None
+        fs = self.store.paramset("failsafe")
+        if heard is None or fs.gcs_timeout_s <= 0:
+            return
+        silent = now - heard > fs.gcs_timeout_s
+        ap = self.autopilot
+        if silent and not self.gcs_lost:
+            self.gcs_lost = True
+            self.gcs_failsafes += 1
+            if fs.gcs_action == "hold" and ap.armed and ap.mode == "AUTO":
+                ap.report(SEV_CRITICAL, f"ground station silent for {fs.gcs_timeout_s:g} s: HOLD")
+                ap.set_mode("HOLD")
+            else:
+                ap.report(SEV_WARNING, f"ground station silent for {fs.gcs_timeout_s:g} s: continuing in {ap.mode}")
+        elif not silent and self.gcs_lost:
+            self.gcs_lost = False
+            ap.report(SEV_NOTICE, "ground station heard again")
+
     def _periodic(self) -> None:
         now = time.monotonic()
         self._attitude_failsafe(now)
+        self._gcs_failsafe(now)
         lk = self.store.paramset("link")
         if now >= self._next_hb:
             self._next_hb = now + 1.0 / lk.heartbeat_hz
@@ -617,6 +649,7 @@ class Service:
                 "resets": ap.resets, "faults": ap.faults, "controller_restarts": ap.controller.resets,
                 "dropped": dict(self.dropped), "stale_episodes": self.att_watch.episodes,
                 "neutral_sends": self.neutral_sends, "fallback_active": ap.fallback_active,
+                "gcs_failsafes": self.gcs_failsafes,
                 "mode": ap.mode, "armed": ap.armed,
                 "cpu_s": time.process_time() - getattr(self, "_cpu0", 0.0),
                 "latency_us": {"samples": len(lat), "p50": pct(50), "p99": pct(99),
