@@ -221,6 +221,9 @@ def _run_one(job):
     row["controller"] = spec
     row["kind"] = preset.kind
     row["tuned_on"] = tuned_on or (scenario.name if scenario.name in preset.per_scenario else None)
+    check = _tuning_record(preset, row["tuned_on"]).get("check")
+    if check:  # a constrained tuning: did its best point meet the constraints?
+        row["constraints_met"] = bool(check["constraints_met"])
     if calm:
         calm_run = run_inprocess(calm_scenario(scenario), preset)
         tail = {k: v for k, v in calm_run.summary.items() if k.startswith("tail_")}
@@ -232,6 +235,18 @@ def _run_one(job):
 def entry_scenario(entry: str | None) -> str | None:
     """The scenario a per_scenario entry was tuned on: ``realistic+duty500`` -> ``realistic``."""
     return entry.split("+", 1)[0] if entry else None
+
+
+def _tuning_record(preset, entry: str | None) -> dict:
+    """The ``tuning`` record the tuner wrote for a per_scenario entry ({} if none)."""
+    if not entry or not preset.source:
+        return {}
+    try:
+        doc = config.load_yaml(Path(preset.source)) or {}
+    except UsvError:
+        return {}
+    rec = (doc.get("tuning") or {}).get(entry)
+    return rec if isinstance(rec, dict) else {}
 
 
 def compare_jobs(scenarios: list[str], controllers: list[str], cross: bool, variant: str | None = None

@@ -108,18 +108,19 @@ def write_run(result: RunResult, out_dir: Path, extra: dict | None = None) -> No
 
 
 # Oracle floors of ITAE [deg*s^2]: an oracle that knows d(t) and the true state and steers optimally
-# (bang-bang to the target, then exact cancellation), 10 deg step, 100 s. weak / strong (ideal rudder) are the
-# independent study's figures (docs: /work/shared paper notes); realistic / strong-realistic are computed by
-# tools/floors.py for the scenario as bundled (20 deg/s rudder, 0.1 s lag, its disturbance realisation; the
-# oracle needs no sensors, so noise and delay do not enter). Ratios to a floor only mean something for
-# the bundled scenario of that name (a duration override changes the floor: no ratio is printed then).
-FLOORS = {"weak": 3.9, "strong": 3.7}
+# (bang-bang to the target, then exact cancellation), 10 deg step, 100 s. weak / strong (ideal rudder): the
+# independent study's figures. realistic / strong-realistic: computed by tools/floors.py for the scenarios
+# as bundled (20 deg/s rudder, 0.1 s lag, the seed's disturbance realisation; the oracle needs no sensors, so
+# noise and delay do not enter); the same tool gives 15.03 / 14.01 on weak / strong with a 20 deg/s rudder,
+# where the study found 15.0 / 13.9. A floor only applies to the bundled 100 s scenario of that name (no
+# ratio is printed after a duration override).
+FLOORS = {"weak": 3.9, "strong": 3.7, "realistic": 14.19, "strong-realistic": 12.08}
 FLOOR_DURATION_S = 100.0
 
 # name, header, format; None values print as "-".
-COLUMNS = (("tuned_on", "tuned on", "{}"),
+COLUMNS = (("tuned_on", "tuned on", "{}"), ("constraints_met", "tuning constraints met", "{}"),
            ("itae_deg_s2", "ITAE [deg*s^2]", "{:.1f}"), ("itae_vs_ref", "ITAE / {ref}", "{:.3f}"),
-           ("itae_vs_floor", "ITAE / floor", "{:.0f}"),
+           ("itae_vs_floor", "ITAE / floor", "{:.1f}"),
            ("steady_error_deg", "steady err [deg]", "{:.3f}"), ("overshoot_deg", "overshoot [deg]", "{:.2f}"),
            ("max_abs_rudder_deg", "max abs rudder [deg]", "{:.1f}"), ("saturated_fraction", "saturated", "{:.3f}"),
            ("rudder_tv_deg", "rudder TV [deg]", "{:.0f}"), ("tv_vs_ref", "TV / {ref}", "{:.2f}"),
@@ -130,15 +131,7 @@ OURS_KIND = "vbac"
 
 
 def _floors() -> dict:
-    out = dict(FLOORS)
-    try:  # computed floors, if tools/floors.py has written them
-        import json as _json
-
-        path = Path(__file__).resolve().parent.parent / "configs" / "floors.json"
-        out.update({k: v["floor_itae_deg_s2"] for k, v in _json.loads(path.read_text())["floors"].items()})
-    except (OSError, ValueError, KeyError, TypeError):
-        pass
-    return out
+    return dict(FLOORS)
 
 
 def _is_own_row(r: dict) -> bool:
@@ -226,16 +219,26 @@ def verdict(rows: list[dict]) -> str:
         ours = [r for r in own if r.get("kind") == OURS_KIND]
         line = f"- **{scen}**: lowest ITAE {best['itae_deg_s2']:.1f} by {best['controller']}"
         peer = peers.get(scen)
+        tuned_peers = [r for r in own if r.get("kind") != OURS_KIND and r.get("tuned_on")]
+        tuned_peer = min(tuned_peers, key=lambda r: r["itae_deg_s2"]) if tuned_peers else None
+
+        def versus(o, p, what):
+            wins = o["itae_deg_s2"] < p["itae_deg_s2"]
+            effort_ok = o["rudder_tv_deg"] <= p["rudder_tv_deg"]
+            return (f" vs {what} ({p['controller']}) {p['itae_deg_s2']:.1f} with {p['rudder_tv_deg']:.0f} deg: "
+                    f"ours {'WINS' if wins else 'DOES NOT WIN'} on ITAE ({o['itae_deg_s2'] / p['itae_deg_s2']:.2f}x) "
+                    f"and uses {'no more' if effort_ok else 'MORE'} rudder "
+                    f"({o['rudder_tv_deg'] / p['rudder_tv_deg']:.2f}x)")
+
         if ours and peer:
             o = min(ours, key=lambda r: r["itae_deg_s2"])
-            wins = o["itae_deg_s2"] < peer["itae_deg_s2"]
-            effort_ok = o["rudder_tv_deg"] <= peer["rudder_tv_deg"]
             line += (f"; ours at its best ({o['controller']}) {o['itae_deg_s2']:.1f} with rudder TV "
-                     f"{o['rudder_tv_deg']:.0f} deg vs the best peer ({peer['controller']}) "
-                     f"{peer['itae_deg_s2']:.1f} with {peer['rudder_tv_deg']:.0f} deg: ours "
-                     f"{'WINS' if wins else 'DOES NOT WIN'} on ITAE "
-                     f"({o['itae_deg_s2'] / peer['itae_deg_s2']:.2f}x) and uses "
-                     f"{'no more' if effort_ok else 'MORE'} rudder ({o['rudder_tv_deg'] / peer['rudder_tv_deg']:.2f}x)")
+                     f"{o['rudder_tv_deg']:.0f} deg" + versus(o, peer, "the best peer"))
+            if tuned_peer is not None and tuned_peer is not peer:
+                line += ";" + versus(o, tuned_peer, "the best tuned peer")
+            if o.get("constraints_met") is False:
+                line += ("; NOTE: its tuning found no gains within the constraints the tuned peers met (see "
+                         "'tuning constraints met'), so this is not a like-for-like comparison")
         lc = [r["controller"] for r in own if r.get("limit_cycle")]
         if any("limit_cycle" in r for r in own):
             line += f"; limit-cycling: {', '.join(lc) if lc else 'none'}"
@@ -251,7 +254,9 @@ def comparison_json(rows: list[dict], reference: str | None = None) -> dict:
 
 
 def comparison_chart(rows: list[dict], path: Path) -> None:
-    """PNG bar chart: ITAE (log scale, oracle floor dashed where known) and rudder travel per scenario."""
+    """PNG bar chart: ITAE (log scale, oracle floor dashed where known) and rudder travel per scenario; a
+    tuned controller's cross-generalisation row (gains tuned on the partner scenario) is the hatched bar
+    right of its own."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -260,31 +265,45 @@ def comparison_chart(rows: list[dict], path: Path) -> None:
 
     rows, _ = annotate(rows)
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
-    controllers = list(dict.fromkeys(str(r["controller"]) for r in rows))
-    by = {(r["scenario"], str(r["controller"])): r for r in rows}
-    fig, axes = plt.subplots(2, 1, figsize=(max(8.0, 1.1 * len(scenarios) * max(1, len(controllers)) / 3), 7.5),
-                             dpi=100, sharex=True)
-    width = 0.8 / max(1, len(controllers))
+    base = list(dict.fromkeys(str(r["controller"]).split("@")[0] for r in rows if _is_own_row(r)))
+    has_cross = {c for c in base for r in rows if not _is_own_row(r) and str(r["controller"]).split("@")[0] == c}
+    slots = []
+    for c in base:
+        slots.append((c, False))
+        if c in has_cross:
+            slots.append((c, True))
+
+    def pick(scen, c, cross):
+        for r in rows:
+            if r["scenario"] == scen and str(r["controller"]).split("@")[0] == c and _is_own_row(r) != cross:
+                return r
+        return None
+
+    fig, axes = plt.subplots(2, 1, figsize=(14, 8), dpi=100, sharex=True)
+    width = 0.9 / max(1, len(slots))
     x = np.arange(len(scenarios))
-    cmap = plt.get_cmap("tab20")
-    for ax, key, label in ((axes[0], "itae_deg_s2", "ITAE [deg*s^2]"), (axes[1], "rudder_tv_deg",
-                                                                       "rudder travel (TV) [deg]")):
-        for j, c in enumerate(controllers):
-            vals = [by[(s, c)][key] if (s, c) in by else np.nan for s in scenarios]
-            own = [by[(s, c)] for s in scenarios if (s, c) in by]
-            hatch = "//" if own and not _is_own_row(own[0]) else None
-            ax.bar(x - 0.4 + (j + 0.5) * width, vals, width, label=c, color=cmap(j % 20), hatch=hatch,
-                   edgecolor="black", linewidth=0.3)
+    cmap = plt.get_cmap("tab10")
+    colour = {c: cmap(i % 10) for i, c in enumerate(base)}
+    for ax, key, label in ((axes[0], "itae_deg_s2", "ITAE [deg*s^2]"),
+                           (axes[1], "rudder_tv_deg", "rudder travel (TV) [deg]")):
+        for j, (c, cross) in enumerate(slots):
+            vals = []
+            for scen in scenarios:
+                r = pick(scen, c, cross)
+                vals.append(r[key] if r else np.nan)
+            ax.bar(x - 0.45 + (j + 0.5) * width, vals, width, color=colour[c], hatch="//" if cross else None,
+                   edgecolor="black", linewidth=0.3, label=(c + (" (tuned on partner)" if cross else "")))
         ax.set_yscale("log")
         ax.set_ylabel(label)
         ax.grid(True, axis="y", alpha=0.3, which="both")
-    for i, s in enumerate(scenarios):
-        fl = next((by[(s, c)]["floor_itae_deg_s2"] for c in controllers if (s, c) in by), None)
+    for i, scen in enumerate(scenarios):
+        fl = next((r["floor_itae_deg_s2"] for r in rows if r["scenario"] == scen and r.get("floor_itae_deg_s2")),
+                  None)
         if fl:
             axes[0].hlines(fl, i - 0.45, i + 0.45, colors="black", linestyles="--", linewidth=1)
     axes[1].set_xticks(x, scenarios)
-    axes[0].set_title("Controllers compared (hatched: tuned on the other scenario; dashed: oracle floor)")
-    axes[0].legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    axes[0].set_title("ITAE and rudder travel (hatched: gains tuned on the partner scenario; dashed: oracle floor)")
+    axes[0].legend(fontsize=7, ncol=1, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
     buf = io.BytesIO()
     fig.savefig(buf, format="png", bbox_inches="tight")

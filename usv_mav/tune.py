@@ -306,7 +306,9 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
     doc["kind"] = preset.kind
     doc.setdefault("params", {k: v for k, v in preset.params.edge.items()})
     per = doc.setdefault("per_scenario", {}) or {}
-    per[key] = {k: float(f"{v:.6g}") for k, v in result.best_params.items()}
+    # Full precision: on a sensitive closed loop (vbac on the realistic boat) rounding the gains to 6 digits
+    # moves ITAE by several per cent, and the file must reproduce what the tuner found.
+    per[key] = {k: float(v) for k, v in result.best_params.items()}
     doc["per_scenario"] = per
     tuning = doc.setdefault("tuning", {}) or {}
     rec = {"budget": result.budget, "evaluations": result.evaluations, "starts": result.starts,
