@@ -3,7 +3,11 @@
 # first run: docs/on-a-boat.md lists what to check and how to stop the autopilot safely.
 description: Companion computer on /dev/ttyAMA0 at 921600 baud, rudder on SERVO1 by DO_SET_SERVO.
 vehicle: /dev/ttyAMA0,921600     # or udpin:0.0.0.0:14551 behind mavlink-router / a UDP telemetry output
-controller: vbac
+# vbac-tuned with its `realistic` gains: the only vbac variant that, on the realistic boat (20 deg/s servo,
+# noise, delay), neither limit-cycles nor exceeds the rudder-travel cap (docs/comparison.md); the plain
+# `vbac` default limit-cycles there. The fallback (pid-tuned) takes its `realistic` gains too.
+controller: vbac-tuned
+gains_scenario: realistic
 vehicle_model: lanxin            # REPRESENTATIVE values: identify your boat's K, T, alpha first
 params_file: /var/lib/usv-autopilot/params.json
 # The ground station: over the companion's network (Wi-Fi, LTE, a radio bridge). udpout sends to the laptop
