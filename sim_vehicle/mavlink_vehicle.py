@@ -35,7 +35,6 @@ import json
 import math
 import os
 import select
-import signal
 import sys
 import time
 from pathlib import Path
@@ -144,17 +143,9 @@ class MavlinkVehicle:
 
     def install_signal_handlers(self) -> None:
         """SIGTERM/SIGINT stop the loop at the next message or period (a wake-up pipe interrupts select)."""
-        r, w = os.pipe()
-        os.set_blocking(r, False)
-        os.set_blocking(w, False)
-        signal.set_wakeup_fd(w)
-        self._wake_r = r
+        from usv_mav.mavlink_link import install_stop_handlers
 
-        def handler(signum, frame):
-            self.stop_requested = True
-
-        signal.signal(signal.SIGTERM, handler)
-        signal.signal(signal.SIGINT, handler)
+        self._wake_r = install_stop_handlers(self)
 
     # -- telemetry ------------------------------------------------------------------------------------
     def _send_all(self, msg) -> None:

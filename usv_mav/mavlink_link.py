@@ -224,3 +224,21 @@ class Warner:
             n = self.counts[key]
             more = f" ({n} so far)" if n > 1 else ""
             print(f"{self.prog}: warning: {line}{more}", file=sys.stderr, flush=True)
+
+
+def install_stop_handlers(owner) -> int:
+    """SIGTERM and SIGINT set ``owner.stop_requested``; returns the read end of a wake-up pipe that a
+    ``select`` loop watches, so the signal interrupts the wait at once (shared by the service and the boat)."""
+    import signal
+
+    r, w = os.pipe()
+    os.set_blocking(r, False)
+    os.set_blocking(w, False)
+    signal.set_wakeup_fd(w)
+
+    def handler(signum, frame):
+        owner.stop_requested = True
+
+    signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, handler)
+    return r

@@ -23,7 +23,6 @@ import argparse
 import math
 import os
 import select
-import signal
 import sys
 import time
 from array import array
@@ -408,17 +407,10 @@ class Service:
         return act
 
     def install_signal_handlers(self) -> None:
-        r, w = os.pipe()
-        os.set_blocking(r, False)
-        os.set_blocking(w, False)
-        signal.set_wakeup_fd(w)
-        self._wake_r = r
+        """SIGTERM/SIGINT stop the loop at the next message or period (a wake-up pipe interrupts select)."""
+        from usv_mav.mavlink_link import install_stop_handlers
 
-        def handler(signum, frame):
-            self.stop_requested = True
-
-        signal.signal(signal.SIGTERM, handler)
-        signal.signal(signal.SIGINT, handler)
+        self._wake_r = install_stop_handlers(self)
 
     # -- vehicle messages -----------------------------------------------------------------------------
     def _heartbeat(self) -> None:
