@@ -17,7 +17,7 @@ from usv_mav.service import load_service_config
 
 pytestmark = pytest.mark.slow
 PASSPHRASE = "usv-autopilot fuzz passphrase"
-N = 4000
+N = 10_000  # issue 5: 10,000 fuzzed frames at each endpoint
 
 
 def test_fuzzed_gcs_frames_are_dropped_and_counted_while_the_boat_is_steered(tmp_path):
