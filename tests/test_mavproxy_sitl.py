@@ -340,6 +340,11 @@ def test_mavproxy_sees_tunes_commands_and_turns_the_sitl_boat(mavproxy_exe, tmp_
         tl.wait(lambda m: from_boat(m) and m.get_type() == "HEARTBEAT", 30, n)
         mp.send("param fetch VB_WN_MIN")
         mp.expect(r"VB_WN_MIN = 0\.3000000", 10)
+        # Let the restarted boat steer for a second of its own time before Ctrl-C, so the run has periods
+        # to report (a run stopped before its first period ends with "nothing to report", exit status 2).
+        first = tl.wait(lambda m: from_boat(m) and m.get_type() == "ATTITUDE", 30, n)
+        tl.wait(lambda m: from_boat(m) and m.get_type() == "ATTITUDE" and m.time_boot_ms >= first.time_boot_ms + 1000,
+                30, n)
         assert stop_sitl(sitl2) == 0
         sitl2 = None
     finally:
