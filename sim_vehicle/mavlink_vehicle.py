@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import select
 import sys
 import time
@@ -96,6 +95,7 @@ class MavlinkVehicle:
 
         M = mavlink_link.mavlink
         self.warn = mavlink_link.Warner(PROG)
+        self._read_control_fds = mavlink_link.read_control_fds
         self.scenario = scenario
         self.sim = sim
         self.servo = ServoMap(servo, "servo")
@@ -265,18 +265,8 @@ class MavlinkVehicle:
             ready, _, _ = select.select(fds + extra, [], [], max(0.0, timeout_s))
         except InterruptedError:
             ready = []
-        for fd in ready:
-            if fd in self.watch_fds:
-                try:
-                    if not os.read(fd, 4096):
-                        self.stop_requested = True
-                except OSError:
-                    self.stop_requested = True
-            elif fd == self._wake_r:
-                try:
-                    os.read(fd, 512)
-                except OSError:
-                    pass
+        if self._read_control_fds(ready, self.watch_fds, self._wake_r):
+            self.stop_requested = True
         for link in self.links:
             if link.fd in ready:
                 for msg in link.poll(256):

@@ -242,3 +242,22 @@ def install_stop_handlers(owner) -> int:
     signal.signal(signal.SIGTERM, handler)
     signal.signal(signal.SIGINT, handler)
     return r
+
+
+def read_control_fds(ready, watch_fds, wake_r: int | None) -> bool:
+    """Service the non-MAVLink descriptors a ``select`` returned: a watched pipe at EOF (the parent went away)
+    means stop; the signal wake-up pipe is drained. Returns True when the loop must stop."""
+    stop = False
+    for fd in ready:
+        if fd in watch_fds:
+            try:
+                if not os.read(fd, 4096):
+                    stop = True
+            except OSError:
+                stop = True
+        elif fd == wake_r:
+            try:
+                os.read(fd, 512)
+            except OSError:
+                pass
+    return stop

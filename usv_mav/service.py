@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import select
 import sys
 import time
@@ -355,6 +354,7 @@ class Service:
         from . import mavlink_link
 
         self.M = mavlink_link.mavlink
+        self._read_control_fds = mavlink_link.read_control_fds
         self.cfg = cfg
         self.store = cfg.store
         self.autopilot = Autopilot(cfg.store, cfg.preset, cfg.fallback)
@@ -502,18 +502,8 @@ class Service:
         for e in self.endpoints:
             if e.fd in ready:
                 e.service_poll(self, budget)
-        for fd in ready:
-            if fd in self.watch_fds:
-                try:
-                    if not os.read(fd, 4096):
-                        self.stop_requested = True
-                except OSError:
-                    self.stop_requested = True
-            elif fd == self._wake_r:
-                try:
-                    os.read(fd, 512)
-                except OSError:
-                    pass
+        if self._read_control_fds(ready, self.watch_fds, self._wake_r):
+            self.stop_requested = True
         self._periodic()
 
     def _print_event(self, severity: int, text: str) -> None:
