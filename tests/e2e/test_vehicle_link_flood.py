@@ -1,14 +1,16 @@
 """Junk at the daemon's vehicle port (issue 12, defect 1): 20,000 one-datagram senders, each a real distinct
 loopback address that listens for an answer, during a realtime SITL run (two processes over UDP). The vehicle
-link talks to the flight controller only: the ITAE stays within 5 % of the quiet run, the median command
-latency under 5 ms (the p99s are printed), every ATTITUDE is answered and no fake sender receives anything. On pymavlink's udpin every write
-went to all 20,000 of them."""
+link talks to the flight controller only, and the kernel refuses everyone else: the ITAE stays within 5 % of the
+quiet run, the command latency p99 under 5 ms, every ATTITUDE is answered, the daemon reads none of the junk and
+no fake sender receives anything. On pymavlink's udpin every write went to all 20,000 of them."""
 
 from __future__ import annotations
 
 import argparse
 import os
 import threading
+
+import pytest
 
 from sim_vehicle.scenario import load_scenario
 from tests.helpers import START_S
@@ -23,6 +25,7 @@ SENDERS = 20_000
 DURATION_S = 20.0
 
 
+@pytest.mark.serial  # asserts a wall-clock latency percentile: the other worker waits
 def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path):
     scen = load_scenario("weak").with_overrides(duration_s=DURATION_S)
     preset = load_preset("vbac", scen.name)
@@ -40,11 +43,13 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
             flood.run()
 
     load = os.getloadavg()[0]
+    refused0 = no_ports()
     th = threading.Thread(target=when_the_boat_is_steered, daemon=True)
     th.start()
     res = run_sitl(scen, preset, tmp_path, argparse.Namespace(clock="realtime", port=port, no_plots=True,
                                                                gcs=f"udpin:127.0.0.1:{gport}"))
     th.join(60.0)
+    refused = no_ports() - refused0
     fs = flood.stats
     ap = res.sitl["autopilot"]
     vl = ap.get("vehicle_link") or {}
@@ -54,7 +59,8 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     lat, arr, cpu = ap["latency_us"], ap.get("arrival_latency_us") or nan, ap.get("cpu_latency_us") or nan
     print(f"\njunk flood: {fs['sent']} senders from {fs['senders']} loopback addresses (first at vehicle "
           f"{started.get('t_ms')} ms, {fs['wall_s']:.1f} s, {fs['max_open_sockets']} open at most); "
-          f"{fs['answered_senders']} answered ({fs['datagrams_back']} datagrams back); the daemon dropped "
+          f"{fs['answered_senders']} answered ({fs['datagrams_back']} datagrams back); the kernel refused "
+          f"{refused} (filter for {vl.get('kernel_filter')}), the daemon dropped "
           f"{vl.get('foreign_datagrams')} unread and {vl.get('unlearned_datagrams')} decoded, peers "
           f"{vl.get('peers')}; "
           f"ITAE {itae:.3f} vs quiet {quiet:.3f} ({100 * (itae / quiet - 1):+.2f} %); latency p50/p99/max "
@@ -66,16 +72,25 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     assert fs["senders"] == SENDERS and fs["sent"] >= 0.99 * SENDERS and fs["bind_errors"] == 0
     assert fs["answered_senders"] == 0 and fs["datagrams_back"] == 0  # no fake sender ever heard back
     assert abs(itae / quiet - 1.0) < 0.05
-    # The junk must not cost the loop: the median command latency, wall-clock and the daemon's own CPU time of
-    # it, under 5 ms (a quarter of the control period; pymavlink's udpin answering all 20,000 senders made it
-    # 0.9 s at the p99). The simulator runs SCHED_BATCH (usv_mav.cli.vehicle.batch_scheduling): on a boat the
-    # flight controller is another processor, and a command that woke it must not take the autopilot's core.
+    # The junk must not cost the loop: the command latency, wall-clock, under 5 ms at the p99 (a quarter of the
+    # control period; pymavlink's udpin answering all 20,000 senders made it 0.9 s). The vehicle socket is
+    # connected to the boat once learned, so the kernel refuses the junk before the daemon sees it
+    # (usv_mav.mavlink.link.UdpPeers), and the simulator runs SCHED_BATCH (usv_mav.cli.vehicle.batch_scheduling):
+    # on a boat the flight controller is another processor, and a command that woke it must not take the
+    # autopilot's core.
     assert res.sitl["vehicle"]["batch_scheduling"] is hasattr(os, "SCHED_BATCH")
-    assert lat["p50"] < 5000.0 and cpu["p50"] < 5000.0
-    # The p99s (the issue asks 5 ms wall-clock) are printed, not asserted: alone on this VM the wall-clock p99
-    # measured 1.8 and 3.4 ms, but 10.4 and 10.7 ms in two fresh clones' CI runs, whose CPU-time p99 was itself
-    # 3.9 and 5.6 ms (max 28 ms of CPU time for one command: the host's share of the 2 cores, not work;
-    # docs/reliability.md). Issue 12 stays open on it.
+    assert lat["p50"] < 5000.0 and lat["p99"] < 5000.0
     assert ap["commands"] == ap["attitudes"] >= 0.95 * DURATION_S * 50  # every ATTITUDE answered
-    assert vl["foreign_datagrams"] + vl["unlearned_datagrams"] >= 0.95 * fs["sent"]  # the junk did arrive
+    # The junk did arrive: the vehicle socket, connected to the boat it learned, made the kernel refuse it
+    # (Udp NoPorts is machine-wide, so other tests can only add to it).
+    assert vl["kernel_filter"] == vl["peers"][0]
+    assert refused + vl["foreign_datagrams"] + vl["unlearned_datagrams"] >= 0.95 * fs["sent"]
+    assert vl["foreign_datagrams"] + vl["unlearned_datagrams"] <= 0.01 * fs["sent"]  # and the daemon read none of it
     assert len(vl["peers"]) == 1 and vl["learned_peers"] == 1  # the boat, and only the boat
+
+
+def no_ports() -> int:
+    """The kernel's count of UDP datagrams refused for want of a listening socket (Linux /proc/net/snmp)."""
+    with open("/proc/net/snmp") as f:
+        rows = [line.split() for line in f if line.startswith("Udp:")]
+    return int(rows[1][rows[0].index("NoPorts")])

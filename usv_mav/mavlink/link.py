@@ -13,7 +13,12 @@ vehicle port made every rudder command 20,000 ``sendto`` calls: issue 12). A sen
 datagram holding a well-formed known message from the expected system/component (``accept``), the peers are
 bounded (``max_peers``) and forgotten after ``peer_timeout_s`` of silence, writes go to the peers only (or to
 the ``udpout:`` destination), and while the peer table is full a datagram from any other address is dropped
-unparsed and counted (``foreign``): it costs one ``recvfrom``.
+unparsed and counted (``foreign``): it costs one ``recvfrom``. With a single peer (the vehicle link's
+``LNK_MAX_PEERS`` = 1, its default) the socket is ``connect``-ed to it once learned, so that the kernel itself
+refuses datagrams from any other address (``udp(7)``: a connected socket receives from its peer only): junk
+then never wakes the daemon nor waits in its socket queue ahead of the flight controller's ATTITUDE. The
+association is dissolved (``connect(2)`` with ``AF_UNSPEC``) when the peer falls silent for ``peer_timeout_s``
+or the identity changes, and the next valid sender is learned as before.
 
 The ``.tlog`` written by :class:`Tlog` is the format QGroundControl, MAVProxy and pymavlink's
 ``mavlogdump.py`` read: each packet preceded by its wall-clock time as a big-endian 64-bit count of
@@ -22,6 +27,8 @@ microseconds since 1970. It holds both directions: what this endpoint received a
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import errno
 import ipaddress
 import os
@@ -51,6 +58,31 @@ RCVBUF_BYTES = 1 << 20   # a burst of junk must not make the kernel drop the fli
 _SO_TIMESTAMPNS = 35 if sys.platform.startswith("linux") and not platform.machine().startswith(
     ("mips", "sparc", "parisc", "alpha")) else None
 _TIMESPEC = struct.Struct("@qq")
+# struct sockaddr with sa_family = AF_UNSPEC: connect(2) with it dissolves a UDP socket's association. Python's
+# socket.connect cannot pass it, so libc's connect is called directly (Linux and the BSDs; elsewhere the socket
+# is never connected and junk costs a recvfrom each, as before).
+_UNSPEC_ADDR = struct.pack("@H14x", socket.AF_UNSPEC)
+
+
+def _libc_connect():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+        fn = libc.connect
+    except (OSError, AttributeError):
+        return None
+    fn.argtypes = (ctypes.c_int, ctypes.c_char_p, ctypes.c_uint)
+    fn.restype = ctypes.c_int
+    return fn
+
+
+_LIBC_CONNECT = _libc_connect() if sys.platform.startswith("linux") else None
+
+
+def disconnect_udp(sock: socket.socket) -> bool:
+    """Dissolve a UDP socket's peer association (connect(2) to AF_UNSPEC); False where that is unavailable."""
+    if _LIBC_CONNECT is None:
+        return False
+    return _LIBC_CONNECT(sock.fileno(), _UNSPEC_ADDR, len(_UNSPEC_ADDR)) == 0
 
 
 def bind_udp(sock: socket.socket, host: str, port: int, what: str) -> None:
@@ -105,7 +137,8 @@ class UdpPeers:
     message from ``accept`` = (sysid, compid) (0 = any; None: any sender), at most ``max_peers`` of them; a peer
     silent for ``peer_timeout_s`` makes room for another. ``udpout``: sends to HOST:PORT from an ephemeral
     port; with ``accept`` only that address is heard, without it anyone (as pymavlink's ``udpout``).
-    ``write`` (what pymavlink's encoder calls) sends to the destination or the peers, never to anyone else."""
+    ``write`` (what pymavlink's encoder calls) sends to the destination or the peers, never to anyone else.
+    With ``max_peers`` = 1 the socket is connected to its one peer while it has it (the module docstring)."""
 
     def __init__(self, kind: str, host: str, port: int, what: str, accept: tuple[int, int] | None = None,
                  max_peers: int = 16, peer_timeout_s: float = 3.0) -> None:
@@ -150,12 +183,23 @@ class UdpPeers:
         self.unlearned = 0   # datagrams from a new address without a valid frame from ``accept``: dropped
         self.send_errors = 0
         self.arrival_ns: int | None = None  # the kernel's arrival time (time.time_ns() clock) of the last read
+        # udpin only: connect to a sole peer, if the association can be dissolved again (probed on the fresh,
+        # unconnected socket, where it is a no-op)
+        self.can_connect = kind == "udpin" and disconnect_udp(sock)
+        self.connected: tuple[str, int] | None = None  # the peer the kernel filters for, while connected
+        self.connects = 0
 
     def set_accept(self, accept: tuple[int, int] | None, max_peers: int, peer_timeout_s: float) -> None:
         """New identity or bounds (live parameters): a changed identity forgets the peers."""
         if accept != self.accept:
             self.peers.clear()
         self.accept, self.max_peers, self.peer_timeout_s = accept, max_peers, peer_timeout_s
+        if self.connected is not None and (self.connected not in self.peers or max_peers != 1):
+            self._disconnect()
+
+    def _disconnect(self) -> None:
+        if disconnect_udp(self.sock):
+            self.connected = None
 
     def is_peer(self, addr: tuple[str, int]) -> bool:
         return addr == self.fixed or addr in self.peers
@@ -165,9 +209,16 @@ class UdpPeers:
         if self.fixed is not None:
             return False
         if len(self.peers) >= self.max_peers:
-            for a in [a for a, t in self.peers.items() if now - t > self.peer_timeout_s]:
-                del self.peers[a]
+            self.expire(now)
         return len(self.peers) < self.max_peers
+
+    def expire(self, now: float) -> None:
+        """Forget the peers silent for ``peer_timeout_s``; the kernel filter goes with its peer. The owner calls
+        this periodically too: a connected socket stays quiet when its peer is gone, so no read would."""
+        for a in [a for a, t in self.peers.items() if now - t > self.peer_timeout_s]:
+            del self.peers[a]
+        if self.connected is not None and self.connected not in self.peers:
+            self._disconnect()
 
     def hears_anyone(self) -> bool:
         """udpout without an identity: messages from any address are handed over (pymavlink's udpout)."""
@@ -188,6 +239,13 @@ class UdpPeers:
         if addr not in self.peers:
             self.learned += 1
         self.peers[addr] = now
+        if self.can_connect and self.connected is None and self.max_peers == 1 and len(self.peers) == 1:
+            try:
+                self.sock.connect(addr)
+                self.connected = addr
+                self.connects += 1
+            except OSError:
+                pass
 
     def read(self):
         """One datagram: (data, address), or None when nothing is waiting; sets ``arrival_ns``."""
@@ -226,7 +284,8 @@ class UdpPeers:
         return {"peers": [list(a) for a in ([self.fixed] if self.fixed else []) + list(self.peers)],
                 "learned_peers": self.learned, "foreign_datagrams": self.foreign,
                 "unlearned_datagrams": self.unlearned, "send_errors": self.send_errors,
-                "arrival_timestamps": self._stamped}
+                "arrival_timestamps": self._stamped,
+                "kernel_filter": list(self.connected) if self.connected else None, "connects": self.connects}
 
 
 class Tlog:

@@ -328,6 +328,8 @@ class Service:
         self._forward_speeds()
         self._attitude_failsafe(now)
         self._gcs_failsafe(now)
+        if self.vehicle.udp is not None:  # a vanished flight controller's kernel filter must not outlive it
+            self.vehicle.udp.expire(now)
         lk = self.store.paramset("link")
         if now >= self._next_hb:
             self._next_hb = now + 1.0 / lk.heartbeat_hz
