@@ -23,6 +23,7 @@ from .base import Command, Controller, Tunable, register
 BANDWIDTH_MODES = ("printed", "continuous")
 REFERENCE_MODES = ("printed", "prefilter")
 LYAPUNOV_MODES = ("frozen", "fixed")
+LINEARIZE_MODES = ("measured", "nominal")
 
 VBAC_PARAMS = ParamTable("vbac", [
     Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
@@ -81,6 +82,9 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("rb_layer_ratio", "VB_RB_LAYER", 0.0, 0.0, 10.0, "-",
           "Robust term's boundary layer tied to the servo bandwidth: its yaw-rate loop crosses over below this "
           "share of 1/lag (0 = rb_width alone, the paper's smoothed relay)."),
+    Param("linearize_about", "VB_LIN", "measured", kind="choice", choices=LINEARIZE_MODES,
+          doc="The yaw rate x2 in A(t) and K(t) (eqs. 5, 18): measured = the measured (or estimated) yaw rate; "
+              "nominal = x2d, the nominal trajectory eq. (5) linearizes about (docs/paper-fidelity.md section 10)."),
     Param("bumpless", "VB_BUMPLESS", False, kind="bool",
           doc="A restart (a gap, a mode change, fresh data after a failsafe) starts from the rudder the boat "
               "has (v, beta and the servo model there, d^ balancing it) instead of from zero."),
@@ -201,6 +205,7 @@ class VbacConst(NamedTuple):
     lag: float
     rate_max: float
     layer_ratio: float
+    lin_nominal: bool
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -212,7 +217,8 @@ def make_const(p, vehicle) -> VbacConst:
         tuple(rbf.centres(p.nn_n, p.nn_span_rad_s)), p.nn_width_rad_s, p.rb_gamma, p.rb_iota, p.rb_width,
         p.signal_unit_rad, p.shunt_a, p.shunt_b0, p.aux_c, p.aux_k_ue, p.nu_lambda, bool(p.nu_freeze), p.nu_eps0,
         p.nu_eps_max, p.lyapunov_mode == "fixed", bool(p.servo_aware), bool(p.estimate_gains),
-        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio)
+        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio,
+        p.linearize_about == "nominal")
 
 
 def dob_gains(p) -> tuple[float, float]:
@@ -276,6 +282,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     sh_a, sh_b0 = c.sh_a, c.sh_b0
     cc, k_ue, lam_eps = c.c, c.k_ue, c.lam_eps
     freeze = c.freeze
+    lin_nominal = c.lin_nominal
     k1, k2 = c.k1, c.k2
     gam, kap = c.gam, c.kap
     rg, ri = c.rg, c.ri
@@ -298,6 +305,8 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
             x1d, x2d = pf, q
         e11 = wrap_pi(x1 - x1d)
         e12 = (x2h if est else x2) - x2d
+        if lin_nominal:  # A(t) at the nominal trajectory, as eq. (5) defines it
+            k_row = tlc.feedback_gains(wn, wn_dot, c.zeta, x2d, K, T, al)
         # TLC (16), (17)-(18).
         u_bar = tlc.nominal_control(x2d, x2d_dot, K, T, al)
         u_lc = tlc.feedback_control(k_row, e11, e12)
