@@ -113,6 +113,9 @@ def build_parser() -> OneLineParser:
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")
     t.add_argument("--quiet", action="store_true", help="no progress bar")
+    t.add_argument("--force", action="store_true",
+                   help="write --out even when it is a bundled preset, or when its entry scores better than the "
+                        "gains just found (said in a warning)")
     t.add_argument("--jobs", type=integer("--jobs", 1), default=min(2, os.cpu_count() or 1),
                    help="worker processes (the starts run in parallel; the result does not depend on it)")
     t.add_argument("--max-rudder-tv", type=number("--max-rudder-tv", 0.0, allow_equal=False),
@@ -146,9 +149,6 @@ def build_parser() -> OneLineParser:
     i.add_argument("--start", type=number("--start"), default=None, help="fit from this vehicle time [s]")
     i.add_argument("--end", type=number("--end"), default=None, help="fit up to this vehicle time [s]")
     i.add_argument("--no-servo", action="store_true", help="do not fit the steering gear (lag, rate limit)")
-    t.add_argument("--force", action="store_true",
-                   help="write --out even when it is a bundled preset, or when its entry scores better than the "
-                        "gains just found (said in a warning)")
     return p
 
 

@@ -14,6 +14,7 @@ order (:func:`followed_legs`), which gives the same legs whatever process ran th
 
 from __future__ import annotations
 
+import argparse
 import io
 import json
 import math
@@ -388,7 +389,9 @@ def run_mission(scenario: Scenario, preset: Preset, pf: PlanFile, out: Path, arg
     else:
         from_file = Path(pf.source).resolve()
         sets = [x for k, v in (guidance or {}).items() for x in ("--set", f"guidance.{k}={v}")]
-        res = sitl.run_sitl(scenario, preset, out, args, ("--mission", str(from_file), *sets))
+        # the SITL's own report is rewritten by write_mission below: its plots would be drawn twice
+        inner = argparse.Namespace(**{**vars(args or argparse.Namespace()), "no_plots": True})
+        res = sitl.run_sitl(scenario, preset, out, inner, ("--mission", str(from_file), *sets))
         result = mission_result_from_sitl(scenario, preset.name, res, decode_plan(pf.items), out)
         result.summary["guidance"] = (guidance or {}).get("kind") or GUIDANCE_PARAMS.by_key["kind"].default
         extra = {**{k: v for k, v in res.sitl.items() if k not in ("vehicle", "autopilot")}, "plan": pf.source}
