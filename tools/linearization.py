@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Where K(t) of eq. (18) is linearized (docs/paper-fidelity.md section 10): vbac with ``linearize_about``
-measured (the default) against nominal (x2d, eq. 5), on the calm course changes of tools/hulls.py (told the
-identified model of docs/hulls.json), the bundled scenarios, and the campaign ``train`` set (never heldout).
+measured against nominal (x2d, eq. 5) and auto (the preset's), on the calm course changes of tools/hulls.py
+(told the identified model of docs/hulls.json) and the bundled scenarios; then measured against nominal on the
+campaign ``train`` and measured against auto on ``hulls-train`` (never a heldout set).
 
     .venv/bin/python tools/linearization.py [--conditions 200]
 """
@@ -27,7 +28,7 @@ from usv_mav.autopilot.vehicle_model import VEHICLE_PARAMS  # noqa: E402
 from usv_mav.experiments import hulls  # noqa: E402
 from usv_mav.experiments.sim import run_inprocess  # noqa: E402
 
-MODES = ("measured", "nominal")
+MODES = ("measured", "nominal", "auto")
 
 
 def preset(mode: str):
@@ -38,10 +39,10 @@ def preset(mode: str):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--conditions", type=int, default=200, help="first N conditions of train")
+    ap.add_argument("--conditions", type=int, default=200, help="first N conditions of each campaign")
     args = ap.parse_args()
     nominal = {h["hull"]: h["nominal"] for h in json.loads((ROOT / "docs" / "hulls.json").read_text())}
-    print("| run | " + " | ".join(MODES) + " |\n|---|---|---|")
+    print("| run | " + " | ".join(MODES) + " |\n|---|---|---|---|")
     for hull in ("otter", "lanxin", "mariner"):
         zz = load_scenario(f"ident-{hull}")
         veh = VEHICLE_PARAMS.parse(nominal[hull], "<identified>")
@@ -58,17 +59,18 @@ def main() -> int:
         cells = [f"{run_inprocess(load_scenario(name), preset(m)).summary['itae_deg_s2']:.1f}" for m in MODES]
         print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
     with tempfile.TemporaryDirectory() as d:
-        paths = []
+        paths = {}
         for mode in MODES:
             data = yaml.safe_load((ROOT / "configs" / "controllers" / "vbac.yaml").read_text())
             data["params"]["linearize_about"] = mode
             data.pop("per_scenario", None)
             path = Path(d) / f"vbac-{mode}.yaml"
             path.write_text(yaml.safe_dump(data, sort_keys=False))
-            paths.append(str(path))
-        subprocess.run([sys.executable, "-m", "usv_mav.cli.sitl", "campaign", "train", "--out", str(Path(d) / "runs"),
-                        "--workers", "1", "--quiet", "--conditions", str(args.conditions),
-                        "--controllers", ",".join(paths)], check=True)
+            paths[mode] = str(path)
+        for spec, pair in (("train", ("measured", "nominal")), ("hulls-train", ("measured", "auto"))):
+            subprocess.run([sys.executable, "-m", "usv_mav.cli.sitl", "campaign", spec, "--out",
+                            str(Path(d) / spec), "--workers", "1", "--quiet", "--conditions", str(args.conditions),
+                            "--controllers", ",".join(paths[m] for m in pair)], check=True)
     return 0
 
 

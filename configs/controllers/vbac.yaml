@@ -11,7 +11,10 @@ description: >-
   k2 = w^2 = 64) instead of the paper's k1 = 1, k2 = 30 (damping 0.09), with which vbac limit-cycled in 39 %
   of the conditions (the true hull's K above the nominal one); and the RBF network's adaptation is off
   (nn_gamma = 0: the network stays in the law with W = 0; VB_NN_GAMMA turns it on), because on a noisy
-  boat it learns the noise: on train it cost 1.7x in ITAE.
+  boat it learns the noise: on train it cost 1.7x in ITAE. K(t) is linearized about the nominal trajectory
+  x2d (eq. 5) on a hull whose cubic yaw damping at the full-rudder turn exceeds its linear damping (the Otter,
+  ships), about the measured yaw rate otherwise (lanxin): linearize_about auto, chosen on hulls-train
+  (docs/paper-fidelity.md section 10).
 kind: vbac
 params:
   zeta: 0.707
@@ -40,4 +43,5 @@ params:
   servo_aware: true
   rb_layer_ratio: 0.3
   bumpless: true
+  linearize_about: auto
   dt_internal_s: 0.001

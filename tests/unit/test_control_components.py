@@ -107,6 +107,27 @@ def test_nominal_control_inverts_norrbin():
     assert (-(x2d + ALPHA * x2d ** 3) / T + K / T * u) == pytest.approx(x2d_dot)
 
 
+@pytest.mark.parametrize("K,alpha,u", [(0.4, 1.0, 0.61), (2.11, 32.0, 0.61), (0.185, 15100.0, 0.70),
+                                         (0.4, 0.0, 0.3), (0.4, 1.0, -0.61), (1.0, 1e-9, 0.1)])
+def test_steady_turn_rate_solves_equation_1_at_rest(K, alpha, u):
+    r = tlc.steady_turn_rate(K, alpha, u)
+    assert math.isclose(r + alpha * r ** 3, K * u, rel_tol=1e-9, abs_tol=1e-15)
+    assert math.copysign(1.0, r) == math.copysign(1.0, u) and abs(r) <= abs(K * u) * (1 + 1e-12)
+    assert math.isclose(tlc.cubic_damping_share(K, alpha, u), alpha * r * r, rel_tol=1e-12)
+
+
+def test_auto_linearization_picks_nominal_only_where_cubic_damping_dominates():
+    """docs/paper-fidelity.md section 10: lanxin (alpha r_M^2 = 0.054) keeps the measured reading, the Otter
+    (3.1) and the Mariner (5.7) are linearized about x2d."""
+    from usv_mav.autopilot.presets import load_vehicle
+    from usv_mav.control import vbac
+
+    picks = {n: vbac.linearize_nominal("auto", load_vehicle(n)) for n in ("lanxin", "otter", "mariner")}
+    assert picks == {"lanxin": False, "otter": True, "mariner": True}
+    assert not vbac.linearize_nominal("measured", load_vehicle("otter"))
+    assert vbac.linearize_nominal("nominal", load_vehicle("lanxin"))
+
+
 def test_lyapunov_p_solves_equation_8_frozen():
     for a, b in ((0.25, 0.707), (1.0, 2.0), (0.1, 0.2)):
         Ac = np.array([[0.0, 1.0], [-a, -b]])

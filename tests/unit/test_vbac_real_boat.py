@@ -148,30 +148,25 @@ def test_vbac_told_an_ideal_servo_limit_cycles_and_told_the_identified_one_settl
     assert told["passed"] and told["rudder_tv_deg"] < 100.0
 
 
-@pytest.mark.xfail(strict=True, reason="docs/paper-fidelity.md sections 9-10: on the Otter (alpha = 32) K(t) at the "
-                   "measured yaw rate feeds the rate error back positively while the rudder is saturated and the "
-                   "course swings +-25 deg; linearized about x2d it settles (next test) but that loses 1.37x on train")
-def test_vbac_settles_on_the_otter_at_45_deg_when_told_its_steering_gear():
+def test_vbac_settles_on_the_otter_at_45_deg_linearized_about_the_nominal_trajectory():
+    """docs/paper-fidelity.md section 10: K(t) of eq. (18) at the measured yaw rate on the Otter (alpha = 32)
+    feeds the rate error back positively (+4.3 rad per rad/s at 17 deg/s, cancelling the hull's own damping)
+    and the 45 deg change limit-cycles (the course swings +-25 deg); the default's ``auto`` linearizes about
+    the nominal trajectory x2d there, as eq. (5) defines A(t), and it settles without overshoot."""
     gear = {"K_per_s": 2.10937, "T_s": 0.997101, "alpha_s2_rad2": 31.9794, "rudder_max_deg": 35.0,
             "rudder_lag_s": 0.09944}
-    assert not _hull_step("otter", 45.0, gear)["limit_cycle"]
-
-
-def test_linearized_about_the_nominal_trajectory_vbac_settles_on_the_otter_at_45_deg():
-    """docs/paper-fidelity.md section 10: K(t) of eq. (18) with x2 read as eq. (5) defines A(t), at the nominal
-    trajectory x2d, instead of at the measured yaw rate: on the Otter (alpha = 32) the measured reading feeds
-    the rate error back positively (+4.3 rad per rad/s at 17 deg/s, cancelling the hull's own damping), and the
-    45 deg change limit-cycles; about x2d it settles without overshoot."""
-    gear = {"K_per_s": 2.10937, "T_s": 0.997101, "alpha_s2_rad2": 31.9794, "rudder_max_deg": 35.0,
-            "rudder_lag_s": 0.09944}
-    p = load_preset("vbac")
-    assert p.params.linearize_about == "measured"  # the default, chosen on train (section 10)
-    p.params = p.params.replace("t", linearize_about="nominal")
     from usv_mav.experiments import hulls
 
     zz = load_scenario("ident-otter")
     veh = VEHICLE_PARAMS.parse(gear, "<identified>")
-    res = run_inprocess(hulls.course_change("otter", 45.0, veh, zz), p, nominal=veh)
-    j = hulls.judge(res, 45.0, hulls.TAIL_S * hull_scales(zz.vehicle)[0] / hulls.REF_TAU_S)
-    assert j["passed"] and j["overshoot_share"] < 0.02 and j["rudder_tv_deg"] < 300.0
-
+    tail_s = hulls.TAIL_S * hull_scales(zz.vehicle)[0] / hulls.REF_TAU_S
+    judged = {}
+    for mode in ("auto", "measured"):
+        p = load_preset("vbac")
+        p.params = p.params.replace("t", linearize_about=mode)
+        res = run_inprocess(hulls.course_change("otter", 45.0, veh, zz), p, nominal=veh)
+        judged[mode] = hulls.judge(res, 45.0, tail_s)
+    assert load_preset("vbac").params.linearize_about == "auto"
+    assert judged["auto"]["passed"] and judged["auto"]["overshoot_share"] < 0.02
+    assert judged["auto"]["rudder_tv_deg"] < 300.0
+    assert judged["measured"]["limit_cycle"] and judged["measured"]["overshoot_share"] > 0.5

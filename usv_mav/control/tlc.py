@@ -64,6 +64,25 @@ def feedback_gains(wn_rad_s: float, wn_dot_rad_s2: float, zeta: float, x2_rad_s:
     return -s * a, s * (-b + 1.0 / T_s + 3.0 * alpha_s2_rad2 * x2_rad_s * x2_rad_s / T_s)
 
 
+def steady_turn_rate(K_per_s: float, alpha_s2_rad2: float, u_rad: float) -> float:
+    """The steady yaw rate r of eq. (1) under a held rudder u: r + alpha r^3 = K u (r' = 0), by Cardano's
+    formula for the one real root (alpha >= 0)."""
+    c = K_per_s * u_rad
+    if alpha_s2_rad2 <= 0.0:
+        return c
+    p, q = 1.0 / alpha_s2_rad2, -c / alpha_s2_rad2
+    d = math.sqrt(0.25 * q * q + p * p * p / 27.0)
+    return math.copysign(abs(-0.5 * q + d) ** (1.0 / 3.0), -0.5 * q + d) + \
+        math.copysign(abs(-0.5 * q - d) ** (1.0 / 3.0), -0.5 * q - d)
+
+
+def cubic_damping_share(K_per_s: float, alpha_s2_rad2: float, u_max_rad: float) -> float:
+    """alpha r_M^2: the cubic yaw damping of eq. (1) against the linear one at r_M, the steady turn rate at full
+    rudder. At 1 the two are equal; lanxin 0.054, the Otter 3.1, the Mariner 5.7."""
+    r = steady_turn_rate(K_per_s, alpha_s2_rad2, u_max_rad)
+    return alpha_s2_rad2 * r * r
+
+
 def feedback_control(k_row: tuple[float, float], e11_rad: float, e12_rad_s: float) -> float:
     """u_lc = K(t) e1 (eq. 6 with eq. 18), e1 = x - x_d."""
     return k_row[0] * e11_rad + k_row[1] * e12_rad_s

@@ -23,7 +23,8 @@ from .base import Command, Controller, Tunable, register
 BANDWIDTH_MODES = ("printed", "continuous")
 REFERENCE_MODES = ("printed", "prefilter")
 LYAPUNOV_MODES = ("frozen", "fixed")
-LINEARIZE_MODES = ("measured", "nominal")
+LINEARIZE_MODES = ("measured", "nominal", "auto")
+CUBIC_DAMPING_NOMINAL = 1.0  # auto: nominal where the cubic yaw damping at full-rudder turn exceeds the linear
 
 VBAC_PARAMS = ParamTable("vbac", [
     Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
@@ -84,7 +85,9 @@ VBAC_PARAMS = ParamTable("vbac", [
           "share of 1/lag (0 = rb_width alone, the paper's smoothed relay)."),
     Param("linearize_about", "VB_LIN", "measured", kind="choice", choices=LINEARIZE_MODES,
           doc="The yaw rate x2 in A(t) and K(t) (eqs. 5, 18): measured = the measured (or estimated) yaw rate; "
-              "nominal = x2d, the nominal trajectory eq. (5) linearizes about (docs/paper-fidelity.md section 10)."),
+              "nominal = x2d, the nominal trajectory eq. (5) linearizes about; auto = nominal where the model's cubic "
+              "damping at the full-rudder turn rate exceeds its linear damping, else measured (docs/paper-fidelity.md "
+              "section 10)."),
     Param("bumpless", "VB_BUMPLESS", False, kind="bool",
           doc="A restart (a gap, a mode change, fresh data after a failsafe) starts from the rudder the boat "
               "has (v, beta and the servo model there, d^ balancing it) instead of from zero."),
@@ -218,7 +221,16 @@ def make_const(p, vehicle) -> VbacConst:
         p.signal_unit_rad, p.shunt_a, p.shunt_b0, p.aux_c, p.aux_k_ue, p.nu_lambda, bool(p.nu_freeze), p.nu_eps0,
         p.nu_eps_max, p.lyapunov_mode == "fixed", bool(p.servo_aware), bool(p.estimate_gains),
         float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio,
-        p.linearize_about == "nominal")
+        linearize_nominal(p.linearize_about, vehicle))
+
+
+def linearize_nominal(mode: str, vehicle) -> bool:
+    """Whether K(t) (eq. 18) is evaluated at x2d: ``nominal``, or ``auto`` on a hull whose cubic damping at the
+    full-rudder turn rate is at least its linear damping (tlc.cubic_damping_share >= 1)."""
+    if mode == "auto":
+        return tlc.cubic_damping_share(float(vehicle.K_per_s), float(vehicle.alpha_s2_rad2),
+                                       float(vehicle.rudder_max_rad)) >= CUBIC_DAMPING_NOMINAL
+    return mode == "nominal"
 
 
 def dob_gains(p) -> tuple[float, float]:
