@@ -58,6 +58,15 @@ def test_boundary_layer_follows_the_servo_bandwidth():
     assert k_r * 0.4 / 0.6 == pytest.approx(0.3 / 0.1)
 
 
+def test_servo_time_constant_counts_the_rate_limit_where_it_binds():
+    """docs/paper-fidelity.md section 11: a 35 deg swing at 5 deg/s (the Mariner's gear) takes 7 s, longer
+    than its 1 s lag; a 1 deg swing does not reach the rate limit; no rate limit, the lag."""
+    assert robust.servo_time_constant(1.0, math.radians(5.0), math.radians(35.0)) == pytest.approx(7.0)
+    assert robust.servo_time_constant(1.0, math.radians(5.0), math.radians(1.0)) == 1.0
+    assert robust.servo_time_constant(0.1, 0.0, math.radians(35.0)) == 0.1
+    assert robust.servo_time_constant(0.1, math.inf, math.radians(35.0)) == 0.1
+
+
 def test_printed_bandwidth_never_goes_negative():
     """wn_max below pi/18 gave wn < 0 at larger errors, a rudder of the wrong sign."""
     for e_deg in (0.0, 3.0, 6.0, 9.0, 9.9):

@@ -42,3 +42,15 @@ def boundary_layer_width(width_min: float, omega_hat: float, p22: float, delta: 
         return width_min
     w = (delta * T_s / K_per_s) * abs(omega_hat) * abs(p22) * K_per_s * servo_lag_s / (T_s * ratio)
     return w if w > width_min else width_min
+
+
+def servo_time_constant(servo_lag_s: float, rate_max_rad_s: float, amplitude_rad: float) -> float:
+    """The servo's effective time constant for a rudder swing of ``amplitude_rad``: its lag, or, where the
+    slew-rate limit binds, the time the swing takes at that rate (a rate limiter's describing function falls
+    off above rate_max / amplitude; Slotine and Li 1991, Sec. 7.3, bound the boundary layer by the unmodelled
+    actuator's bandwidth). Not in the paper."""
+    if rate_max_rad_s <= 0.0 or not math.isfinite(rate_max_rad_s):
+        return servo_lag_s
+    t_rate = abs(amplitude_rad) / rate_max_rad_s
+    return t_rate if t_rate > servo_lag_s else servo_lag_s
+

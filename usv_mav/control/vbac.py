@@ -83,6 +83,10 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("rb_layer_ratio", "VB_RB_LAYER", 0.0, 0.0, 10.0, "-",
           "Robust term's boundary layer tied to the servo bandwidth: its yaw-rate loop crosses over below this "
           "share of 1/lag (0 = rb_width alone, the paper's smoothed relay)."),
+    Param("rb_layer_rate", "VB_RB_LRATE", False, kind="bool",
+          doc="The boundary layer's servo bandwidth counts the rudder's slew-rate limit as well as its lag: "
+              "the time the robust term's full swing (g5 omega^, at most u_M) takes at the rate limit "
+              "(not in the paper; docs/paper-fidelity.md section 11)."),
     Param("linearize_about", "VB_LIN", "measured", kind="choice", choices=LINEARIZE_MODES,
           doc="The yaw rate x2 in A(t) and K(t) (eqs. 5, 18): measured = the measured (or estimated) yaw rate; "
               "nominal = x2d, the nominal trajectory eq. (5) linearizes about; auto = nominal where the model's cubic "
@@ -209,6 +213,7 @@ class VbacConst(NamedTuple):
     rate_max: float
     layer_ratio: float
     lin_nominal: bool
+    layer_rate: bool
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -221,7 +226,7 @@ def make_const(p, vehicle) -> VbacConst:
         p.signal_unit_rad, p.shunt_a, p.shunt_b0, p.aux_c, p.aux_k_ue, p.nu_lambda, bool(p.nu_freeze), p.nu_eps0,
         p.nu_eps_max, p.lyapunov_mode == "fixed", bool(p.servo_aware), bool(p.estimate_gains),
         float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio,
-        linearize_nominal(p.linearize_about, vehicle))
+        linearize_nominal(p.linearize_about, vehicle), bool(p.rb_layer_rate))
 
 
 def linearize_nominal(mode: str, vehicle) -> bool:
@@ -298,7 +303,11 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     k1, k2 = c.k1, c.k2
     gam, kap = c.gam, c.kap
     rg, ri = c.rg, c.ri
-    rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, c.lag, c.layer_ratio)
+    tau_servo = c.lag
+    if c.layer_rate:  # the time the robust term's full swing takes at the servo's rate limit
+        swing = g5 * abs(om)
+        tau_servo = robust.servo_time_constant(c.lag, c.rate_max, swing if swing < u_max else u_max)
+    rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, tau_servo, c.layer_ratio)
     lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
     limited = False
     printed_ref = c.printed_ref
