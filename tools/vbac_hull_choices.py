@@ -9,12 +9,17 @@
   (``rb_layer_rate``, at ``rb_layer_ratio`` 0.3 and 0.1) against the preset, on the Mariner's course changes
   and on ``train`` and ``hulls-train``.
 
-    .venv/bin/python tools/vbac_hull_choices.py [--section linearize|layer-rate] [--conditions 200]
+* ``--section servo`` (section 12): the two ``train`` conditions where the preset limit-cycles, told the
+  campaign's base servo (as the campaign tells it) and the condition's true one; then the servo model's rate
+  as a share of the told one (``servo_rate_share`` 1, 0.7, 0.5) on ``train``.
+
+    .venv/bin/python tools/vbac_hull_choices.py [--section linearize|layer-rate|servo] [--conditions 200]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import subprocess
 import sys
@@ -30,10 +35,13 @@ from sim_vehicle.scenario import load_scenario  # noqa: E402
 from usv_mav.autopilot.presets import load_preset  # noqa: E402
 from usv_mav.autopilot.scaling import hull_scales  # noqa: E402
 from usv_mav.autopilot.vehicle_model import VEHICLE_PARAMS  # noqa: E402
-from usv_mav.experiments import hulls  # noqa: E402
+from usv_mav.experiments import hulls, metrics  # noqa: E402
+from usv_mav.experiments.campaign.spec import load_campaign  # noqa: E402
+from usv_mav.experiments.compare import calm_scenario  # noqa: E402
 from usv_mav.experiments.sim import run_inprocess  # noqa: E402
 
 MODES = ("measured", "nominal", "auto")
+LC_TRAIN_CONDITIONS = (61, 143)  # where the vbac preset limit-cycles on the first 200 of train
 
 
 def preset(**params):
@@ -80,7 +88,7 @@ def campaigns(variants: dict, runs: list, conditions: int) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--section", choices=("linearize", "layer-rate"), default="linearize")
+    ap.add_argument("--section", choices=("linearize", "layer-rate", "servo"), default="linearize")
     ap.add_argument("--conditions", type=int, default=200, help="first N conditions of each campaign")
     args = ap.parse_args()
     if args.section == "linearize":
@@ -92,6 +100,23 @@ def main() -> int:
             print(f"| {name} | " + " | ".join(cells) + " |", flush=True)
         campaigns(variants, [("train", ["measured", "nominal"]), ("hulls-train", ["measured", "auto"])],
                   args.conditions)
+    elif args.section == "servo":
+        spec = load_campaign("train")
+        print("| train condition | told | ITAE | rudder travel [deg] | calm limit cycle |\n|---|---|---|---|---|")
+        for i in LC_TRAIN_CONDITIONS:
+            scen = spec.scenario(spec.condition(i))
+            told = scen.controller_vehicle()
+            true = told.replace("<true servo>", rudder_rate_max_deg_s=scen.plant.edge["rudder_rate_max_deg_s"],
+                                rudder_lag_s=scen.plant.rudder_lag_s)
+            for label, veh in (("base servo 20 deg/s", told),
+                               (f"true servo {scen.plant.edge['rudder_rate_max_deg_s']:.1f} deg/s", true)):
+                sc = dataclasses.replace(scen, nominal_vehicle=veh)
+                s = run_inprocess(sc, preset()).summary
+                c = run_inprocess(calm_scenario(sc), preset()).summary
+                lc = metrics.is_limit_cycle({k: v for k, v in c.items() if k.startswith("tail_")})
+                print(f"| {i} | {label} | {s['itae_deg_s2']:.1f} | {s['rudder_tv_deg']:.0f} | {lc} |", flush=True)
+        shares = {f"share-{x:g}": {"servo_rate_share": x} for x in (1.0, 0.7, 0.5)}
+        campaigns(shares, [("train", list(shares))], args.conditions)
     else:
         variants = {"preset": {}, "rate-0.1": {"rb_layer_rate": True, "rb_layer_ratio": 0.1},
                     "rate-0.3": {"rb_layer_rate": True, "rb_layer_ratio": 0.3}}

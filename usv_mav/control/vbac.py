@@ -83,6 +83,9 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("rb_layer_ratio", "VB_RB_LAYER", 0.0, 0.0, 10.0, "-",
           "Robust term's boundary layer tied to the servo bandwidth: its yaw-rate loop crosses over below this "
           "share of 1/lag (0 = rb_width alone, the paper's smoothed relay)."),
+    Param("servo_rate_share", "VB_SRV_SHARE", 1.0, 0.05, 1.0, "-",
+          "The servo model's rate limit as a share of the vehicle's VEH_RUD_RATE: below 1 plans for a steering "
+          "gear slower than its datasheet (not in the paper; docs/paper-fidelity.md section 12)."),
     Param("rb_layer_rate", "VB_RB_LRATE", False, kind="bool",
           doc="The boundary layer's servo bandwidth counts the rudder's slew-rate limit as well as its lag: "
               "the time the robust term's full swing (g5 omega^, at most u_M) takes at the rate limit "
@@ -225,7 +228,7 @@ def make_const(p, vehicle) -> VbacConst:
         tuple(rbf.centres(p.nn_n, p.nn_span_rad_s)), p.nn_width_rad_s, p.rb_gamma, p.rb_iota, p.rb_width,
         p.signal_unit_rad, p.shunt_a, p.shunt_b0, p.aux_c, p.aux_k_ue, p.nu_lambda, bool(p.nu_freeze), p.nu_eps0,
         p.nu_eps_max, p.lyapunov_mode == "fixed", bool(p.servo_aware), bool(p.estimate_gains),
-        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio,
+        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s) * p.servo_rate_share, p.rb_layer_ratio,
         linearize_nominal(p.linearize_about, vehicle), bool(p.rb_layer_rate))
 
 
