@@ -23,12 +23,12 @@ import warnings
 from pathlib import Path
 
 from ..common import units
-from ..control import (adrc, base, cascade, observer, pid, rbf, reference, robust, saturation, servo, shunting, tlc,
-                       vbac)
+from ..control import (adrc, base, cascade, estimator, observer, pid, rbf, reference, robust, saturation, servo,
+                       shunting, tlc, vbac)
 
 # Every module whose functions a control kernel may call (compiled code calls only registered functions).
-CONTROL_KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, vbac, pid,
-                          cascade, adrc)
+CONTROL_KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, estimator,
+                          vbac, pid, cascade, adrc)
 KERNELS = {vbac.VbacController: (vbac.kernel_start, vbac.kernel_advance),
            pid.PidController: (pid.kernel_start, pid.kernel_advance),
            cascade.CascadeController: (cascade.kernel_start, cascade.kernel_advance),

@@ -5,7 +5,8 @@ beta_u  from alpha_u through the shunting filter       (eq. 10)
 rudder  = g(v) = u_M tanh(v / u_M)                     (eq. 12), v from the auxiliary system (26)-(28)
 
 Internal states (radians inside): reference filter (z or p, q), observer (x2^, d^), network weights W^,
-robust gain omega^, shunting output beta, auxiliary v and Nussbaum argument eps. They are integrated between
+robust gain omega^, shunting output beta, auxiliary v and Nussbaum argument eps, and the extended Kalman filter
+of usv_mav.control.estimator (course, yaw rate, disturbance and their covariance; used with ``estimator``). They are integrated between
 calls with a fixed internal step (forward Euler; the shunting filter exactly, being linear in beta for a held
 alpha_u), the measurement held over the interval and the observer fed the rudder actually held on the boat.
 """
@@ -17,12 +18,13 @@ from typing import NamedTuple
 
 from ..common.params import Param, ParamTable, deg
 from ..common.units import wrap_pi
-from . import observer, rbf, reference, robust, saturation, servo, shunting, tlc
+from . import estimator, observer, rbf, reference, robust, saturation, servo, shunting, tlc
 from .base import Command, Controller, Tunable, register
 
 BANDWIDTH_MODES = ("printed", "continuous")
 REFERENCE_MODES = ("printed", "prefilter")
 LYAPUNOV_MODES = ("frozen", "fixed")
+ESTIMATORS = ("none", "kalman", "kalman_d")
 
 VBAC_PARAMS = ParamTable("vbac", [
     Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
@@ -75,6 +77,23 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("estimate_gains", "VB_EST", False, kind="bool",
           doc="The time-varying gains K(t), wn' and the yaw-rate error use the observer's x2^ instead of the "
               "raw measured yaw rate, and the observer's model term is evaluated on x2^ (not in the paper)."),
+    Param("estimator", "VB_KF", "none", kind="choice", choices=ESTIMATORS,
+          doc="none: the gains as estimate_gains says; kalman: K(t), wn', e12 and the RBF basis use the yaw rate "
+              "of an extended Kalman filter on the Norrbin model with the servo (usv_mav.control.estimator), the "
+              "observer runs as before; kalman_d: also u_dob from the filter's disturbance instead of d^ "
+              "(not in the paper)."),
+    Param("kf_course", "VB_KF_CRS", False, kind="bool",
+          doc="With the filter on, the course errors (e11 and the bandwidth rule's) use its course too."),
+    deg("kf_rate_walk_deg_s", "VB_KF_QR", 0.5, 1e-6, 1e3, "deg/s/sqrt(s)",
+        "The filter's process noise on the yaw acceleration (unmodelled, white): its integral's RMS change per "
+        "second, sqrt(q_r)."),
+    deg("kf_d_walk_deg_s2", "VB_KF_QD", 1.24, 1e-6, 1e4, "deg/s^2/sqrt(s)",
+        "The filter's disturbance random walk, sqrt(q_d): 1.24 changes as much over 1 s as `realistic`'s "
+        "wind and waves (estimator.walk_sd_from_disturbance)."),
+    deg("kf_course_noise_deg", "VB_KF_RC", 0.1, 1e-4, 45.0, "deg",
+        "The filter's course measurement noise, RMS per sample (`realistic`: 0.1)."),
+    deg("kf_rate_noise_deg_s", "VB_KF_RR", 0.3, 1e-4, 100.0, "deg/s",
+        "The filter's yaw-rate measurement noise, RMS per sample (`realistic`: 0.3)."),
     Param("dob_wn_rad_s", "VB_DOB_WN", 0.0, 0.0, 1e3, "rad/s",
           "Observer bandwidth: k1 = 2 dob_zeta dob_wn, k2 = dob_wn^2 (0 = use k1 and k2 as given)."),
     Param("dob_zeta", "VB_DOB_ZETA", 0.7, 0.05, 5.0, "-", "Observer damping with dob_wn_rad_s."),
@@ -97,7 +116,7 @@ class VbacController(Controller):
     TABLE = VBAC_PARAMS
     SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
                "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
-               "wn_rad_per_s", "omega_hat", "theta2", "servo_rad")
+               "wn_rad_per_s", "omega_hat", "theta2", "servo_rad", "x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
     # Search bounds for the tuner. On a real servo (rate limit, lag) the observer's damping matters most:
     # k1 = 1, k2 = 30 is a DOB with zeta = k1 / (2 sqrt k2) = 0.09 that limit-cycles with a 20 deg/s rudder,
     # so k1 and k2 span both well- and lightly-damped observers; rb_gamma lets the tuner weaken the robust
@@ -131,11 +150,11 @@ class VbacController(Controller):
     # The laws live in the module-level kernels below (plain Python here; compiled by usv_mav.experiments.fastsim).
     def _state(self) -> tuple:
         return (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
-                self._eps, self._held_rudder, self._sigt, self._servo)
+                self._eps, self._held_rudder, self._sigt, self._servo, self._kf)
 
     def _set_state(self, s: tuple) -> None:
         (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
-         self._eps, self._held_rudder, self._sigt, self._servo) = s
+         self._eps, self._held_rudder, self._sigt, self._servo, self._kf) = s
         self._sig = dict(zip(self.SIGNALS, self._sigt))
 
     def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
@@ -201,6 +220,13 @@ class VbacConst(NamedTuple):
     lag: float
     rate_max: float
     layer_ratio: float
+    kal: bool
+    kal_d: bool
+    kf_course: bool
+    kf_qr: float
+    kf_qd: float
+    kf_rc: float
+    kf_rr: float
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -212,7 +238,10 @@ def make_const(p, vehicle) -> VbacConst:
         tuple(rbf.centres(p.nn_n, p.nn_span_rad_s)), p.nn_width_rad_s, p.rb_gamma, p.rb_iota, p.rb_width,
         p.signal_unit_rad, p.shunt_a, p.shunt_b0, p.aux_c, p.aux_k_ue, p.nu_lambda, bool(p.nu_freeze), p.nu_eps0,
         p.nu_eps_max, p.lyapunov_mode == "fixed", bool(p.servo_aware), bool(p.estimate_gains),
-        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio)
+        float(vehicle.rudder_lag_s), float(vehicle.rudder_rate_max_rad_s), p.rb_layer_ratio,
+        p.estimator != "none", p.estimator == "kalman_d", bool(p.kf_course),
+        estimator.noise_psd(p.kf_rate_walk_rad_s), estimator.noise_psd(p.kf_d_walk_rad_s2),
+        p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s)
 
 
 def dob_gains(p) -> tuple[float, float]:
@@ -223,20 +252,23 @@ def dob_gains(p) -> tuple[float, float]:
 
 
 def kernel_start(c, x1: float, x2: float, tgt: float) -> tuple:
-    """Initial state (reference filters on the measurement, estimates zero), signals filled."""
-    sig = (0.0,) * 19
-    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0)
+    """Initial state (reference filters on the measurement, estimates zero, the Kalman filter on the
+    measurement), signals filled."""
+    sig = (0.0,) * 22
+    kf = estimator.start(x1, x2, 0.0, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
+    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0, kf)
     return kernel_advance(c, s, 1, 0.0, x1, x2, tgt)
 
 
 def kernel_resume(c, s: tuple, u0: float, x2: float) -> tuple:
     """A bumpless start: v, beta, the held rudder and the servo model at the rudder the boat has, u0 (inside
-    the tanh's range), and d^ at the disturbance u0 balances in a steady turn (observer.resume_disturbance)."""
+    the tanh's range), and d^ (and the Kalman filter's d) at the disturbance u0 balances in a steady turn
+    (observer.resume_disturbance)."""
     lim = 0.999 * c.u_max
     u = lim if u0 > lim else (-lim if u0 < -lim else u0)
     v = c.u_max * math.atanh(u / c.u_max)
     dh = observer.resume_disturbance(x2, u, c.K, c.T, c.al)
-    return (s[0], s[1], s[2], s[3], dh, s[5], s[6], u, v, s[9], u, s[11], u)
+    return (s[0], s[1], s[2], s[3], dh, s[5], s[6], u, v, s[9], u, s[11], u, estimator.resume(s[13], x2, dh))
 
 
 def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
@@ -244,18 +276,26 @@ def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
     rudder = saturation.g_tanh(s[8], c.u_max)
     if not math.isfinite(rudder):
         rudder = 0.0
-    return rudder, (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], rudder, s[11], s[12]), s[11]
+    return rudder, (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], rudder, s[11], s[12], s[13]), s[11]
 
 
 def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: float) -> tuple:
     """n internal steps of h with the measurement (x1, x2) held; returns the new state."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us = s
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf = s
     K, T, al = c.K, c.T, c.al
     u_max = c.u_max
-    aware, est = c.aware, c.est
+    aware, est, kal = c.aware, c.est, c.kal
+    lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
+    x1c = x1  # the course the errors are built on
+    if kal:  # the Kalman filter: predict over the interval with the servo model, one update with this sample
+        kf = estimator.step(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, c.kf_qd, x1, x2,
+                            c.kf_rc, c.kf_rr)
+        if c.kf_course:
+            x1c = kf[0]
     # Quantities that depend only on the (held) measurement: once per call.
-    e_bw = wrap_pi(x1 - tgt)
-    x2g = x2h if est else x2  # the yaw rate the time-varying gains are built on
+    e_bw = wrap_pi(x1c - tgt)
+    x2g = kf[1] if kal else (x2h if est else x2)  # the yaw rate the time-varying gains are built on
+    d_ff = kf[2] if c.kal_d else 0.0  # the filter's disturbance for u_dob with kalman_d
     if c.printed_bw:
         wn, wn_dot = tlc.bandwidth_printed(e_bw, x2g, c.wn_max, c.e_switch)
     else:
@@ -280,7 +320,6 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     gam, kap = c.gam, c.kap
     rg, ri = c.rg, c.ri
     rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, c.lag, c.layer_ratio)
-    lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
     limited = False
     printed_ref = c.printed_ref
     decay = 1.0 - h * gam * kap
@@ -296,14 +335,14 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
             x2d = reference.g2_output(z, tgt, wf)
         else:
             x1d, x2d = pf, q
-        e11 = wrap_pi(x1 - x1d)
-        e12 = (x2h if est else x2) - x2d
+        e11 = wrap_pi(x1c - x1d)
+        e12 = (x2g if kal else (x2h if est else x2)) - x2d
         # TLC (16), (17)-(18).
         u_bar = tlc.nominal_control(x2d, x2d_dot, K, T, al)
         u_lc = tlc.feedback_control(k_row, e11, e12)
         th2 = tlc.theta2(p12, p22, e11, e12)
         # Compensators (20), (21), (23).
-        u_dob = g4 * dh
+        u_dob = g4 * (d_ff if c.kal_d else dh)
         u_nn = g5 * wh
         u_r = g5 * om * robust.smooth_sign(th2, rw)
         alpha_u = u_bar + u_lc - u_nn - u_dob - u_r
@@ -345,14 +384,17 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     if n and h > 0.0:
         w = rbf.decayed_weights(w, hb, decay ** float(n), g_acc)  # float: CPython and numba both call pow()
     sig = (e_bw, x1d, x2d, u_bar, u_lc, u_dob, u_nn, u_r, alpha_u, beta, vv, e2, eps, saturation.nussbaum(eps), dh,
-           wn, om, th2, us)
-    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us)
+           wn, om, th2, us, kf[0], kf[1], kf[2])
+    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us, kf)
 
 
 def kernel_sane(c, s: tuple) -> bool:
-    """v, eps, omega^, beta, d^, x2^ and W^ finite; |eps| <= nu_eps_max, |omega^| and |W^| below 1e6 (else the
-    autopilot resets the controller and may fall back)."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us = s
+    """v, eps, omega^, beta, d^, x2^ and W^ finite; |eps| <= nu_eps_max, |omega^| and |W^| below 1e6; the
+    Kalman filter's state finite and its covariance positive definite (else the autopilot resets the controller
+    and may fall back)."""
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf = s
+    if not estimator.is_sane(kf):
+        return False
     for x in (vv, eps, om, beta, dh, x2h, us):
         if not math.isfinite(x):
             return False

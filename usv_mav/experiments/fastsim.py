@@ -40,11 +40,11 @@ from sim_vehicle import env as env_mod
 
 from ..autopilot import failsafe, jit
 from ..common import units
-from ..control import (adrc, base, cascade, observer, pid, rbf, reference, robust, saturation, servo, shunting,
-                       tlc, vbac)
+from ..control import (adrc, base, cascade, estimator, observer, pid, rbf, reference, robust, saturation, servo,
+                       shunting, tlc, vbac)
 
-KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, vbac, pid, cascade,
-                  adrc, env_mod, dist_mod, failsafe)
+KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, estimator, vbac, pid,
+                  cascade, adrc, env_mod, dist_mod, failsafe)
 CONTROLLER_KERNELS = {cls: (mod.kernel_start, mod.kernel_advance, mod.kernel_output, mod.kernel_sane)
                       for cls, mod in ((vbac.VbacController, vbac), (pid.PidController, pid),
                                        (cascade.CascadeController, cascade), (adrc.AdrcController, adrc))}
