@@ -7,10 +7,13 @@ Runs in process, on the bundled `weak` and `strong` scenarios:
   * readings of the paper that we rejected (degrees in eqs. 10 and 28, no eps freeze, ...);
   * with --real-boat: the real-boat changes of `vbac` (docs/paper-fidelity.md section 7), one at a time, on
     `realistic` and `strong-realistic` and their calm twins (the limit-cycle verdict), and the P(t) choice
-    (frozen vs fixed) on `weak` and `strong`.
+    (frozen vs fixed) on `weak` and `strong`;
+  * with --estimator N: `vbac` with the Kalman filter of usv_mav.control.estimator off and on (section 10) on
+    those four scenarios and on the first N conditions of the campaign's `train` set (never `heldout`).
 
     .venv/bin/python tools/ablation.py [--markdown docs/ablation.md] [--jobs 2]
     .venv/bin/python tools/ablation.py --real-boat
+    .venv/bin/python tools/ablation.py --estimator 200 --jobs 1
 """
 
 from __future__ import annotations
@@ -82,6 +85,8 @@ REAL_BOAT = [
     ("+ RBF adaptation off, Gamma = 0 (= vbac)", {}),
     ("vbac + gains on the estimate", {"estimate_gains": True}),
     ("vbac with the observer at 3 rad/s, zeta 0.7", {"dob_wn_rad_s": 3.0, "dob_zeta": 0.7}),
+    ("vbac + Kalman filter's yaw rate for the gains", {"estimator": "kalman"}),
+    ("vbac + Kalman filter's yaw rate and disturbance", {"estimator": "kalman_d"}),
 ]
 
 # The default's observer and RBF adaptation, chosen on the campaign's train set (never heldout): vbac variants
@@ -118,6 +123,97 @@ def observer_campaign(n: int, jobs: int) -> str:
     with ProcessPoolExecutor(max_workers=jobs) as ex:
         rows = list(ex.map(_observer_pair, work, chunksize=8))
     return markdown(summarize(rows, labels), f"vbac's observer on the first {n} train conditions")
+
+
+# The Kalman filter of usv_mav.control.estimator against the default (docs/paper-fidelity.md section 10).
+ESTIMATOR = [
+    ("vbac (no filter)", {}),
+    ("vbac + gains on the observer's x2^ (estimate_gains)", {"estimate_gains": True}),
+    ("vbac + KF yaw rate for the gains (estimator: kalman)", {"estimator": "kalman"}),
+    ("vbac + KF yaw rate and course (kalman, kf_course)", {"estimator": "kalman", "kf_course": True}),
+    ("vbac + KF yaw rate, KF d for u_dob (kalman_d)", {"estimator": "kalman_d"}),
+]
+
+_TRAIN = {}
+
+
+def _train_spec():
+    if "spec" not in _TRAIN:
+        _TRAIN["spec"] = load_campaign("train", ["pid-tuned"])
+    return _TRAIN["spec"]
+
+
+def _estimator_pair(job):
+    label, over, index = job
+    spec = _train_spec()
+    base = load_preset("vbac")
+    row = run_pair(spec, spec.condition(index), 0, dataclasses.replace(base, params=base.params.replace(
+        "<ablation>", **over)))
+    row["controller"] = label
+    return row
+
+
+def _map(fn, work, jobs: int):
+    """fn over work: in this process with one job (no worker process), else in a pool of ``jobs``."""
+    if jobs <= 1:
+        return [fn(w) for w in work]
+    with ProcessPoolExecutor(max_workers=jobs) as ex:
+        return list(ex.map(fn, work, chunksize=4))
+
+
+def estimator_study(n: int, jobs: int, variants=None) -> str:
+    """The ESTIMATOR variants on realistic, strong-realistic and their calm twins, and on the first ``n`` train
+    conditions: ITAE, rudder travel per 100 s, limit cycles; on train also the per-condition ITAE ratio to
+    the variant without the filter (the first) and the campaign summary against the best listed variant."""
+    variants = variants or ESTIMATOR
+    scens = ("realistic", "strong-realistic")
+    res = _map(_real_boat_run, [(lab, over, sc, calm) for lab, over in variants for sc in scens
+                                for calm in (False, True)], jobs)
+    by = {(lab, sc, calm): (itae, tv, lc) for lab, sc, calm, itae, tv, lc in res}
+    lines = ["| vbac variant | realistic ITAE / travel [deg] | calm twin | strong-realistic ITAE / travel | "
+             "calm twin |", "|---|---|---|---|---|"]
+    for lab, _ in variants:
+        cells = []
+        for sc in scens:
+            itae, tv, _ = by[(lab, sc, False)]
+            _, ctv, lc = by[(lab, sc, True)]
+            cells += [f"{itae:.1f} / {tv:.0f}", f"{'LIMIT CYCLE' if lc else 'settles'} ({ctv:.0f} deg)"]
+        lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+    if n <= 0:
+        return "\n".join(lines)
+    rows = _map(_estimator_pair, [(lab, over, i) for i in range(n) for lab, over in variants], jobs)
+    ref = variants[0][0]
+    base_itae = {r["condition_index"]: r["itae_deg_s2"] for r in rows if r["controller"] == ref}
+    lines += ["", f"First {n} `train` conditions (ITAE [deg*s^2]; travel per 100 s of run; ratio: per condition, "
+                  f"to `{ref}`):", "",
+              "| vbac variant | ITAE mean | median | ITAE / no filter: mean | median | p90 | worst | "
+              "limit cycle | travel per 100 s: mean [deg] | median |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for lab, _ in variants:
+        mine = [r for r in rows if r["controller"] == lab]
+        itae = [r["itae_deg_s2"] for r in mine]
+        ratio = [r["itae_deg_s2"] / base_itae[r["condition_index"]] for r in mine]
+        tv100 = [100.0 * r["rudder_tv_deg"] / r["duration_s"] for r in mine]
+        lc = sum(bool(r["limit_cycle"]) for r in mine) / len(mine)
+        lines.append(f"| {lab} | {_mean(itae):.0f} | {_median(itae):.0f} | {_mean(ratio):.3f} | {_median(ratio):.3f} | "
+                     f"{_pct(ratio, 90):.3f} | {max(ratio):.2f} | {100 * lc:.1f} % | {_mean(tv100):.0f} | "
+                     f"{_median(tv100):.0f} |")
+    lines += ["", markdown(summarize(rows, [lab for lab, _ in variants]),
+                           f"The same rows, the campaign summary (ratio to the best other listed variant)")]
+    return "\n".join(lines)
+
+
+def _mean(x):
+    return sum(x) / len(x)
+
+
+def _median(x):
+    return _pct(x, 50)
+
+
+def _pct(x, q):
+    import numpy as np
+
+    return float(np.percentile(np.asarray(x, dtype=float), q))
 
 
 P_CHOICE = [("vbac-paper", "frozen"), ("vbac-paper", "fixed"), ("vbac", "frozen"), ("vbac", "fixed")]
@@ -200,7 +296,13 @@ def main() -> int:
     ap.add_argument("--real-boat", action="store_true", help="the real-boat changes and the P(t) choice instead")
     ap.add_argument("--observer-campaign", type=int, default=0, metavar="N",
                     help="the default's observer against alternatives on the first N train conditions instead")
+    ap.add_argument("--estimator", type=int, default=None, metavar="N",
+                    help="vbac with the Kalman filter off and on, on the real-boat scenarios and the first N train "
+                         "conditions (0: the scenarios only) instead")
     args = ap.parse_args()
+    if args.estimator is not None:
+        print(estimator_study(args.estimator, args.jobs))
+        return 0
     if args.observer_campaign:
         print(observer_campaign(args.observer_campaign, args.jobs))
         return 0

@@ -4,6 +4,10 @@ Used by tools/bench.py (``--section core``). Each controller preset runs the `we
 50 Hz; every ``update`` call (internal steps included) is timed with ``time.perf_counter_ns``. The mission
 figure runs the survey6 plan in `mission-current` in process (navigator, guidance and the moving boat) and
 sets it against a course run of the same boat and duration: the ratio is what a mission costs on top.
+``vbac`` is also timed with the Kalman filter of usv_mav.control.estimator on (VARIANTS).
+
+    .venv/bin/python tools/bench_core.py                       # everything
+    .venv/bin/python tools/bench_core.py --controllers vbac    # the update cost of these presets (and variants)
 """
 
 from __future__ import annotations
@@ -23,13 +27,21 @@ from usv_mav.common.configfiles import available  # noqa: E402
 from usv_mav.autopilot import jit  # noqa: E402
 
 
+# Parameter variants of a preset timed beside it: (label, preset, overrides).
+VARIANTS = [("vbac+kalman", "vbac", {"estimator": "kalman"}), ("vbac+kalman_d", "vbac", {"estimator": "kalman_d"})]
+
+
 def controller_cost(preset_name: str, scenario_name: str = "weak", duration_s: float = 40.0,
-                    compiled: bool = False) -> dict:
+                    compiled: bool = False, overrides: dict | None = None, label: str | None = None) -> dict:
     """Every 50 Hz ``update`` timed; ``compiled``: on the kind's compiled kernel (usv_mav.autopilot.jit, as the
-    daemon runs it with compiled_kernels on), compiled or loaded before the first call."""
+    daemon runs it with compiled_kernels on), compiled or loaded before the first call; ``overrides``: parameter
+    values (edge units) over the preset's."""
     scen = load_scenario(scenario_name).with_overrides(duration_s=duration_s, control_rate_hz=50.0)
     preset = load_preset(preset_name, scen.name)
-    ctrl = preset.build(scen.vehicle)
+    if overrides:
+        ctrl = preset.cls(preset.params.replace("<bench>", **overrides), scen.vehicle)
+    else:
+        ctrl = preset.build(scen.vehicle)
     if compiled:
         jit.warm_up(ctrl)
         jit.bind(ctrl)
@@ -45,7 +57,7 @@ def controller_cost(preset_name: str, scenario_name: str = "weak", duration_s: f
         cost_ns[k] = clock() - t0
         obs, _ = env.step(cmd.rudder_rad)
     us = cost_ns[1:] / 1000.0
-    return {"preset": preset_name, "compiled": compiled, "median_us": float(np.median(us)),
+    return {"preset": label or preset_name, "compiled": compiled, "median_us": float(np.median(us)),
             "p99_us": float(np.percentile(us, 99)), "calls": int(us.size)}
 
 
@@ -79,10 +91,17 @@ def mission_speed(preset_name: str = "pid-tuned", plan: str = "survey6.plan") ->
             "course_run_wall_s": course_wall, "mission_over_course": wall / course_wall}
 
 
-def run() -> dict:
-    presets = available("controllers")
-    return {"controller_cost": [controller_cost(p, compiled=c) for p in presets
-                                for c in ((False, True) if jit.available() else (False,))],
+def run(presets: list[str] | None = None) -> dict:
+    """Everything; with ``presets``, the update cost of these presets (and their VARIANTS) only."""
+    only = presets is not None
+    presets = presets or available("controllers")
+    kernels = (False, True) if jit.available() else (False,)
+    cost = [controller_cost(p, compiled=c) for p in presets for c in kernels]
+    cost += [controller_cost(p, compiled=c, overrides=over, label=lab) for lab, p, over in VARIANTS if p in presets
+             for c in kernels]
+    if only:
+        return {"controller_cost": cost, "inprocess_speed": [], "mission_speed": []}
+    return {"controller_cost": cost,
             "inprocess_speed": [sim_speed("vbac"), sim_speed("pid-paper")],
             "mission_speed": [mission_speed("pid-tuned"), mission_speed("vbac")]}
 
@@ -105,8 +124,13 @@ def format_table(res: dict) -> str:
 
 
 if __name__ == "__main__":
+    import argparse
     import json
 
-    res = run()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--controllers", default=None, metavar="P1,P2",
+                    help="only the update cost of these presets (and their variants)")
+    args = ap.parse_args()
+    res = run(args.controllers.split(",") if args.controllers else None)
     print(format_table(res))
     print(json.dumps(res, indent=1))

@@ -5,10 +5,11 @@ beta_u  from alpha_u through the shunting filter       (eq. 10)
 rudder  = g(v) = u_M tanh(v / u_M)                     (eq. 12), v from the auxiliary system (26)-(28)
 
 Internal states (radians inside): reference filter (z or p, q), observer (x2^, d^), network weights W^,
-robust gain omega^, shunting output beta, auxiliary v and Nussbaum argument eps, and the extended Kalman filter
-of usv_mav.control.estimator (course, yaw rate, disturbance and their covariance; used with ``estimator``). They are integrated between
+robust gain omega^, shunting output beta, auxiliary v and Nussbaum argument eps. They are integrated between
 calls with a fixed internal step (forward Euler; the shunting filter exactly, being linear in beta for a held
 alpha_u), the measurement held over the interval and the observer fed the rudder actually held on the boat.
+With ``estimator`` on, the extended Kalman filter of usv_mav.control.estimator (course, yaw rate, disturbance
+and their covariance) predicts over the interval and takes the call's measurement once, at its start.
 """
 
 from __future__ import annotations
