@@ -241,3 +241,13 @@ def test_vbac_with_the_filter_compiled_equals_plain_bit_for_bit():
     assert [k for k in a.trace if not np.array_equal(a.trace[k], b.trace[k], equal_nan=True)] == []
     assert np.ptp(a.trace["sig_x2_kf_deg_s"]) > 1.0  # the filter ran
     assert vbac.VbacController.SIGNALS[-3:] == ("x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
+
+
+def test_the_noise_defaults_are_the_realistic_scenarios():
+    sc = load_scenario("realistic")
+    d, edge = sc.disturbance_spec, VBAC_PARAMS.defaults()
+    assert edge["kf_course_noise_deg"] == sc.plant.edge["heading_noise_deg"]
+    assert edge["kf_rate_noise_deg_s"] == sc.plant.edge["yaw_rate_noise_deg_s"]
+    walk = estimator.walk_sd_from_disturbance(math.radians(d["gm_sigma_deg_s2"]), d["gm_tau_s"],
+                                              math.radians(d["wave_amplitude_deg_s2"]), d["wave_omega_rad_s"])
+    assert math.degrees(walk) == pytest.approx(edge["kf_d_walk_deg_s2"], abs=0.005)

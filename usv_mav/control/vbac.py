@@ -394,7 +394,7 @@ def kernel_sane(c, s: tuple) -> bool:
     Kalman filter's state finite and its covariance positive definite (else the autopilot resets the controller
     and may fall back)."""
     z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf = s
-    if not estimator.is_sane(kf):
+    if c.kal and not estimator.is_sane(kf):  # off, the filter keeps its (sane) start
         return False
     for x in (vv, eps, om, beta, dh, x2h, us):
         if not math.isfinite(x):
