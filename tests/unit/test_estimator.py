@@ -251,3 +251,18 @@ def test_the_noise_defaults_are_the_realistic_scenarios():
     walk = estimator.walk_sd_from_disturbance(math.radians(d["gm_sigma_deg_s2"]), d["gm_tau_s"],
                                               math.radians(d["wave_amplitude_deg_s2"]), d["wave_omega_rad_s"])
     assert math.degrees(walk) == pytest.approx(edge["kf_d_walk_deg_s2"], abs=0.005)
+
+
+def test_switched_on_live_the_filter_starts_on_the_next_measurement():
+    sc = load_scenario("realistic")
+    p = load_preset("vbac")
+    ctrl = p.build(sc.controller_vehicle())
+    for k in range(100):  # 2 s off: the filter's start state goes stale
+        ctrl.update(0.02 * k, 0.001 * k, 0.05, 0.1)
+    ctrl.set_params(p.params.replace("<test>", estimator="kalman"))
+    assert ctrl._kf == estimator.UNSET
+    d_hat = ctrl._d_hat
+    ctrl.update(2.0, 0.2, 0.05, 0.1)
+    assert ctrl._kf[:3] == (0.2, 0.05, d_hat) and ctrl.state_is_sane()  # d from the observer's d^
+    ctrl.update(2.02, 0.201, 0.05, 0.1)
+    assert ctrl._kf[0] == pytest.approx(0.201, abs=1e-3) and ctrl.state_is_sane()

@@ -36,6 +36,8 @@ SERIES_BELOW = 1e-5
 # Standard deviation of the disturbance at a start [rad/s^2]: 5 deg/s^2, above the bundled scenarios' wind,
 # waves and modelling error (realistic: RMS about 1.8 deg/s^2), so the first updates learn it quickly.
 D0_SIGMA_RAD_S2 = math.radians(5.0)
+# A filter not started (no covariance): the controller starts it on the next measurement.
+UNSET = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def start(course_rad: float, yaw_rate_rad_s: float, d_rad_s2: float, r_course_rad2: float,

@@ -141,7 +141,10 @@ class VbacController(Controller):
         self._su = p.signal_unit_rad
         self._printed_ref = p.reference_mode == "printed"
         self._printed_bw = p.bandwidth_mode == "printed"
+        old = getattr(self, "_c", None)
         self._c = make_const(p, self.vehicle)
+        if old is not None and self._c.kal and not old.kal and hasattr(self, "_kf"):
+            self._kf = estimator.UNSET  # switched on live: the filter starts on the next measurement
 
     def reset(self) -> None:
         super().reset()
@@ -288,9 +291,11 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     aware, est, kal = c.aware, c.est, c.kal
     lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
     x1c = x1  # the course the errors are built on
-    if kal:  # the Kalman filter: predict over the interval with the servo model, one update with this sample
+    if kal and kf[3] > 0.0:  # the Kalman filter: predict over the interval with the servo model, one update
         kf = estimator.step(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, c.kf_qd, x1, x2,
                             c.kf_rc, c.kf_rr)
+    elif kal:  # switched on live (estimator.UNSET): start on this measurement, d at the observer's
+        kf = estimator.start(x1, x2, dh, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
         if c.kf_course:
             x1c = kf[0]
     # Quantities that depend only on the (held) measurement: once per call.
