@@ -177,6 +177,11 @@ def test_the_filter_updates_once_per_call_and_not_on_a_repeated_sample():
     ctrl.update(0.02, 0.001, 0.01, 0.1)  # the same time again: nothing new
     assert ctrl._kf == want
     assert ctrl.last.signals["x2_kf_rad_s"] == want[1]
+    assert ctrl.last.signals["e_course_rad"] == vbac.wrap_pi(0.001 - 0.1)  # the measured course, kf_course off
+    on = p.cls(p.params.replace("<test>", estimator="kalman", kf_course=True), sc.controller_vehicle())
+    on.update(0.0, 0.0, 0.0, 0.1)
+    on.update(0.02, 0.001, 0.01, 0.1)
+    assert on.last.signals["e_course_rad"] == vbac.wrap_pi(want[0] - 0.1) != vbac.wrap_pi(0.001 - 0.1)  # its course
 
 
 def test_off_by_default_and_the_existing_presets_do_not_use_it():

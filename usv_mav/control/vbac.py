@@ -296,8 +296,8 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
                             c.kf_rc, c.kf_rr)
     elif kal:  # switched on live (estimator.UNSET): start on this measurement, d at the observer's
         kf = estimator.start(x1, x2, dh, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
-        if c.kf_course:
-            x1c = kf[0]
+    if kal and c.kf_course:
+        x1c = kf[0]
     # Quantities that depend only on the (held) measurement: once per call.
     e_bw = wrap_pi(x1c - tgt)
     x2g = kf[1] if kal else (x2h if est else x2)  # the yaw rate the time-varying gains are built on
