@@ -126,12 +126,22 @@ def observer_campaign(n: int, jobs: int) -> str:
 
 
 # The Kalman filter of usv_mav.control.estimator against the default (docs/paper-fidelity.md section 10).
+# The filter's defaults (kf_d_walk 1.24 deg/s^2/sqrt(s), kf_rate_walk 0.5 deg/s/sqrt(s)) come from `realistic`'s
+# noise; the q_d rows are its knob (the first 50 train conditions chose them); the observer-bandwidth rows are
+# the default's own knob, for the trade of ITAE against rudder travel at equal travel.
 ESTIMATOR = [
     ("vbac (no filter)", {}),
     ("vbac + gains on the observer's x2^ (estimate_gains)", {"estimate_gains": True}),
     ("vbac + KF yaw rate for the gains (estimator: kalman)", {"estimator": "kalman"}),
     ("vbac + KF yaw rate and course (kalman, kf_course)", {"estimator": "kalman", "kf_course": True}),
     ("vbac + KF yaw rate, KF d for u_dob (kalman_d)", {"estimator": "kalman_d"}),
+    ("kalman_d, q_d 2.5", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
+    ("kalman_d, q_d 4", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 4.0}),
+    ("kalman_d, q_d 6", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0}),
+    ("kalman_d, q_d 6, q_r 0.2", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0, "kf_rate_walk_deg_s": 0.2}),
+    ("no filter, observer at 4 rad/s, zeta 0.7", {"dob_wn_rad_s": 4.0, "dob_zeta": 0.7}),
+    ("no filter, observer at 6 rad/s, zeta 0.7", {"dob_wn_rad_s": 6.0, "dob_zeta": 0.7}),
+    ("no filter, observer at 10 rad/s, zeta 0.7", {"dob_wn_rad_s": 10.0, "dob_zeta": 0.7}),
 ]
 
 _TRAIN = {}
@@ -242,9 +252,8 @@ def _p_run(job):
 def real_boat(jobs: int) -> str:
     scens = ("realistic", "strong-realistic")
     work = [(lab, over, sc, calm) for lab, over in REAL_BOAT for sc in scens for calm in (False, True)]
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        res = list(ex.map(_real_boat_run, work))
-        pres = list(ex.map(_p_run, [(b, m, sc) for b, m in P_CHOICE for sc in ("weak", "strong")]))
+    res = _map(_real_boat_run, work, jobs)
+    pres = _map(_p_run, [(b, m, sc) for b, m in P_CHOICE for sc in ("weak", "strong")], jobs)
     by = {(lab, sc, calm): (itae, tv, lc) for lab, sc, calm, itae, tv, lc in res}
     lines = ["| vbac variant | realistic ITAE / travel [deg] | calm twin | strong-realistic ITAE / travel | "
              "calm twin |", "|---|---|---|---|---|"]
