@@ -184,11 +184,12 @@ def test_the_filter_updates_once_per_call_and_not_on_a_repeated_sample():
     assert on.last.signals["e_course_rad"] == vbac.wrap_pi(want[0] - 0.1) != vbac.wrap_pi(0.001 - 0.1)  # its course
 
 
-def test_off_by_default_and_the_existing_presets_do_not_use_it():
+def test_off_by_default_and_the_bundled_presets_do_not_use_it():
+    # docs/paper-fidelity.md section 10: on train no filter variant beats the default without more rudder travel
     assert VBAC_PARAMS.defaults()["estimator"] == "none"
     for name in ("vbac", "vbac-paper", "vbac-tuned"):
         p = load_preset(name)
-        assert not p.build(load_scenario("weak").vehicle)._c.kal or name == "vbac"
+        assert p.params.edge["estimator"] == "none" and not p.build(load_scenario("weak").vehicle)._c.kal
 
 
 def test_bad_estimator_values_are_one_line():
