@@ -8,6 +8,7 @@ sets it against a course run of the same boat and duration: the ratio is what a 
 
     .venv/bin/python tools/bench_core.py                       # everything
     .venv/bin/python tools/bench_core.py --controllers vbac    # the update cost of these presets (and variants)
+    .venv/bin/python tools/bench_core.py --controllers vbac --rounds 7   # the median of 7 runs' medians
 """
 
 from __future__ import annotations
@@ -91,14 +92,23 @@ def mission_speed(preset_name: str = "pid-tuned", plan: str = "survey6.plan") ->
             "course_run_wall_s": course_wall, "mission_over_course": wall / course_wall}
 
 
-def run(presets: list[str] | None = None) -> dict:
-    """Everything; with ``presets``, the update cost of these presets (and their VARIANTS) only."""
+def run(presets: list[str] | None = None, rounds: int = 1) -> dict:
+    """Everything; with ``presets``, the update cost of these presets (and their VARIANTS) only. ``rounds`` > 1:
+    each cost measured that many times, interleaved, and the median of the medians (and of the p99s) reported
+    (a machine shared with other work varies by 2x from run to run)."""
     only = presets is not None
     presets = presets or available("controllers")
     kernels = (False, True) if jit.available() else (False,)
-    cost = [controller_cost(p, compiled=c) for p in presets for c in kernels]
-    cost += [controller_cost(p, compiled=c, overrides=over, label=lab) for lab, p, over in VARIANTS if p in presets
-             for c in kernels]
+    jobs = [(p, c, None, None) for p in presets for c in kernels]
+    jobs += [(p, c, over, lab) for lab, p, over in VARIANTS if p in presets for c in kernels]
+    runs = [[controller_cost(p, compiled=c, overrides=over, label=lab) for p, c, over, lab in jobs]
+            for _ in range(max(1, rounds))]
+    cost = []
+    for i in range(len(jobs)):
+        rs = [r[i] for r in runs]
+        cost.append({**rs[0], "median_us": float(np.median([r["median_us"] for r in rs])),
+                     "p99_us": float(np.median([r["p99_us"] for r in rs])), "rounds": len(rs),
+                     "median_us_range": [min(r["median_us"] for r in rs), max(r["median_us"] for r in rs)]})
     if only:
         return {"controller_cost": cost, "inprocess_speed": [], "mission_speed": []}
     return {"controller_cost": cost,
@@ -130,7 +140,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default=None, metavar="P1,P2",
                     help="only the update cost of these presets (and their variants)")
+    ap.add_argument("--rounds", type=int, default=1, help="measure each update cost this many times (median)")
     args = ap.parse_args()
-    res = run(args.controllers.split(",") if args.controllers else None)
+    res = run(args.controllers.split(",") if args.controllers else None, args.rounds)
     print(format_table(res))
     print(json.dumps(res, indent=1))

@@ -20,8 +20,8 @@ hybrid extended Kalman filter, and sec. 5.1 for the Joseph form of the update).
 
 The filter state is one flat tuple ``kf = (psi, r, d, p11, p12, p13, p22, p23, p33)`` (radians, rad/s,
 rad/s^2; the symmetric covariance P by its upper triangle, so it is symmetric by construction), scalars
-only, so that numba compiles it with the other kernels (usv_mav.autopilot.jit). No x ** 2 (see
-usv_mav.experiments.fastsim: x * x and x ** 3.0, bit for bit in CPython and numba).
+only, so that numba compiles it with the other kernels (usv_mav.autopilot.jit). Powers are written as
+products (x * x, x * x * x), the same IEEE operations in CPython and numba (see usv_mav.experiments.fastsim).
 """
 
 from __future__ import annotations
@@ -107,7 +107,7 @@ def mean_step(psi_rad: float, r_rad_s: float, d_rad_s2: float, rudder_rad: float
               T_s: float, alpha_s2_rad2: float) -> tuple[float, float]:
     """One forward-Euler step h of the model's mean: psi += h r, r += h (f2(r) + (K/T) u + d) (eq. 1 in the
     observer's form; d is a random walk, so its mean is held)."""
-    f2 = -(r_rad_s + alpha_s2_rad2 * r_rad_s ** 3.0) / T_s
+    f2 = -(r_rad_s + alpha_s2_rad2 * (r_rad_s * r_rad_s * r_rad_s)) / T_s  # products: no pow() in the loop
     return psi_rad + h_s * r_rad_s, r_rad_s + h_s * (f2 + (K_per_s / T_s) * rudder_rad + d_rad_s2)
 
 
