@@ -188,14 +188,15 @@ def step(kf: tuple, us_rad: float, command_rad: float, n: int, h_s: float, aware
 
 
 def resume(kf: tuple, yaw_rate_rad_s: float, d_rad_s2: float) -> tuple:
-    """A bumpless start: the filter's yaw rate at the measurement and its disturbance at the one the rudder
-    the boat has balances (observer.resume_disturbance), the covariance kept."""
+    """A bumpless start: r = r_m and d = (r + alpha r^3) / T - (K/T) u, the disturbance the rudder the boat
+    has balances in a steady turn (eq. 1 with r' = 0, observer.resume_disturbance, computed by the caller),
+    the covariance kept (the filter's initial condition, Simon 2006, sec. 5.1)."""
     return (kf[0], yaw_rate_rad_s, d_rad_s2, kf[3], kf[4], kf[5], kf[6], kf[7], kf[8])
 
 
 def is_sane(kf: tuple) -> bool:
-    """Every entry finite and P positive definite (Sylvester's criterion: p11 > 0, the leading 2 x 2 minor
-    and det P > 0)."""
+    """Every entry finite and P positive definite by Sylvester's criterion: p11 > 0, p11 p22 - p12^2 > 0 and
+    det P > 0 (Horn and Johnson 2013, Matrix Analysis, 2nd ed., Theorem 7.2.5)."""
     for j in range(9):
         if not math.isfinite(kf[j]):
             return False
@@ -206,8 +207,9 @@ def is_sane(kf: tuple) -> bool:
 
 
 def noise_psd(sd_per_sqrt_s: float) -> float:
-    """The power spectral density q [unit^2 s] of a white noise given as its standard deviation per sqrt(s)
-    (the RMS change of the integrated noise over one second)."""
+    """q = sd^2: the power spectral density [unit^2 s] of a white noise given as its standard deviation per
+    sqrt(s), the RMS change of its integral (a Wiener process) over one second, Var = q t (Simon 2006,
+    sec. 8.1)."""
     return sd_per_sqrt_s * sd_per_sqrt_s
 
 
@@ -215,7 +217,8 @@ def walk_sd_from_disturbance(gm_sigma_rad_s2: float, gm_tau_s: float, wave_ampli
                              wave_omega_rad_s: float, horizon_s: float = 1.0) -> float:
     """The random walk's standard deviation per sqrt(s) [rad/s^2/sqrt(s)] whose change over ``horizon_s`` has
     the variance of a wind-and-wave disturbance's change over it (sim_vehicle.disturbance.WindWave):
-    Gauss-Markov 2 sigma^2 (1 - e^{-t/tau}), wave A^2 (1 - cos(w t)); divided by t (a walk's grows as t)."""
+    Gauss-Markov 2 sigma^2 (1 - e^{-t/tau}) (Fossen 2011, sec. 10.1), wave A^2 (1 - cos(w t)) averaged over
+    its random phase; sd = sqrt(Var / t), since a walk's Var grows as q t (Simon 2006, sec. 8.1)."""
     t = horizon_s
     var = (2.0 * gm_sigma_rad_s2 * gm_sigma_rad_s2 * (1.0 - math.exp(-t / gm_tau_s))
            + wave_amplitude_rad_s2 * wave_amplitude_rad_s2 * (1.0 - math.cos(wave_omega_rad_s * t)))
