@@ -179,16 +179,7 @@ def estimator_study(n: int, jobs: int, variants=None) -> str:
     scens = ("realistic", "strong-realistic")
     res = _map(_real_boat_run, [(lab, over, sc, calm) for lab, over in variants for sc in scens
                                 for calm in (False, True)], jobs)
-    by = {(lab, sc, calm): (itae, tv, lc) for lab, sc, calm, itae, tv, lc in res}
-    lines = ["| vbac variant | realistic ITAE / travel [deg] | calm twin | strong-realistic ITAE / travel | "
-             "calm twin |", "|---|---|---|---|---|"]
-    for lab, _ in variants:
-        cells = []
-        for sc in scens:
-            itae, tv, _ = by[(lab, sc, False)]
-            _, ctv, lc = by[(lab, sc, True)]
-            cells += [f"{itae:.1f} / {tv:.0f}", f"{'LIMIT CYCLE' if lc else 'settles'} ({ctv:.0f} deg)"]
-        lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+    lines = _scenario_table(variants, scens, res)
     if n <= 0:
         return "\n".join(lines)
     rows = _map(_estimator_pair, [(lab, over, i) for i in range(n) for lab, over in variants], jobs)
@@ -249,21 +240,27 @@ def _p_run(job):
     return base, mode, scen_name, run_inprocess(scen, preset, ctrl).summary["itae_deg_s2"]
 
 
-def real_boat(jobs: int) -> str:
-    scens = ("realistic", "strong-realistic")
-    work = [(lab, over, sc, calm) for lab, over in REAL_BOAT for sc in scens for calm in (False, True)]
-    res = _map(_real_boat_run, work, jobs)
-    pres = _map(_p_run, [(b, m, sc) for b, m in P_CHOICE for sc in ("weak", "strong")], jobs)
+def _scenario_table(variants, scens, res) -> list[str]:
+    """Markdown rows, one per variant: ITAE / travel on each scenario and the calm twin's verdict."""
     by = {(lab, sc, calm): (itae, tv, lc) for lab, sc, calm, itae, tv, lc in res}
     lines = ["| vbac variant | realistic ITAE / travel [deg] | calm twin | strong-realistic ITAE / travel | "
              "calm twin |", "|---|---|---|---|---|"]
-    for lab, _ in REAL_BOAT:
+    for lab, _ in variants:
         cells = []
         for sc in scens:
             itae, tv, _ = by[(lab, sc, False)]
             _, ctv, lc = by[(lab, sc, True)]
             cells += [f"{itae:.1f} / {tv:.0f}", f"{'LIMIT CYCLE' if lc else 'settles'} ({ctv:.0f} deg)"]
         lines.append(f"| {lab} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def real_boat(jobs: int) -> str:
+    scens = ("realistic", "strong-realistic")
+    work = [(lab, over, sc, calm) for lab, over in REAL_BOAT for sc in scens for calm in (False, True)]
+    res = _map(_real_boat_run, work, jobs)
+    pres = _map(_p_run, [(b, m, sc) for b, m in P_CHOICE for sc in ("weak", "strong")], jobs)
+    lines = _scenario_table(REAL_BOAT, scens, res)
     lines += ["", "| preset | P | ITAE weak | ITAE strong |", "|---|---|---|---|"]
     pb = {(b, m, sc): v for b, m, sc, v in pres}
     for b, m in P_CHOICE:
