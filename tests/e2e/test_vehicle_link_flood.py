@@ -11,8 +11,6 @@ import argparse
 import os
 import threading
 
-import pytest
-
 from sim_vehicle.scenario import load_scenario
 from tests.helpers import START_S
 from usv_mav.autopilot.presets import load_preset
@@ -26,7 +24,6 @@ SENDERS = 20_000
 DURATION_S = 20.0
 
 
-@pytest.mark.serial  # its wall-clock latency (median asserted, p99 printed) is the machine alone: the other worker waits
 def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path):
     scen = load_scenario("weak").with_overrides(duration_s=DURATION_S)
     preset = load_preset("vbac", scen.name)
@@ -80,7 +77,8 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     # 5 ms (pymavlink's udpin answering all 20,000 senders made the latency 0.9 s at the p99). The wall-clock
     # p99 (the issue asks 5 ms) is printed: alone on this VM 2.04-2.25 ms and once 6.37 ms, in three fresh clones' CI runs
     # below 5 ms twice and 5.22 ms once, with the CPU-time p99 at 2.0 ms: the daemon waiting for a core of a
-    # shared VM, not working (docs/reliability.md). Issue 12 stays open on it.
+    # shared VM, not working (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted
+    # holds beside the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
     assert res.sitl["vehicle"]["batch_scheduling"] is hasattr(os, "SCHED_BATCH")
     assert lat["p50"] < 5000.0 and cpu["p99"] < 5000.0
     assert ap["commands"] == ap["attitudes"] >= 0.95 * DURATION_S * 50  # every ATTITUDE answered
