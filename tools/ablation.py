@@ -25,6 +25,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
@@ -212,8 +214,6 @@ def _median(x):
 
 
 def _pct(x, q):
-    import numpy as np
-
     return float(np.percentile(np.asarray(x, dtype=float), q))
 
 

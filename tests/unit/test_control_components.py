@@ -10,7 +10,8 @@ import pytest
 
 from tests.helpers import ROOT
 from usv_mav.common.units import deg_to_rad, wrap_pi
-from usv_mav.control import observer, rbf, reference, robust, saturation, shunting, tlc
+from usv_mav.autopilot.presets import load_vehicle
+from usv_mav.control import observer, rbf, reference, robust, saturation, shunting, tlc, vbac
 
 K, T, ALPHA = 0.4, 0.6, 1.0
 U_MAX = deg_to_rad(35.0)
@@ -119,9 +120,6 @@ def test_steady_turn_rate_solves_equation_1_at_rest(K, alpha, u):
 def test_auto_linearization_picks_nominal_only_where_cubic_damping_dominates():
     """docs/paper-fidelity.md section 10: lanxin (alpha r_M^2 = 0.054) keeps the measured reading, the Otter
     (3.1) and the Mariner (5.7) are linearized about x2d."""
-    from usv_mav.autopilot.presets import load_vehicle
-    from usv_mav.control import vbac
-
     picks = {n: vbac.linearize_nominal("auto", load_vehicle(n)) for n in ("lanxin", "otter", "mariner")}
     assert picks == {"lanxin": False, "otter": True, "mariner": True}
     assert not vbac.linearize_nominal("measured", load_vehicle("otter"))

@@ -15,7 +15,7 @@ from usv_mav.autopilot.vehicle_model import VEHICLE_PARAMS
 from usv_mav.common.units import deg_to_rad, rad_to_deg
 from usv_mav.control import observer, robust, servo, tlc
 from usv_mav.control.vbac import VBAC_PARAMS, VbacController
-from usv_mav.experiments import metrics
+from usv_mav.experiments import hulls, metrics
 from usv_mav.experiments.compare import calm_scenario
 from usv_mav.experiments.sim import run_inprocess
 
@@ -137,8 +137,6 @@ _LANXIN_GEAR = {"rudder_rate_max_deg_s": 19.98, "rudder_lag_s": 0.0813}
 
 
 def _hull_step(hull: str, step_deg: float, nominal: dict):
-    from usv_mav.experiments import hulls
-
     zz = load_scenario(f"ident-{hull}")
     veh = VEHICLE_PARAMS.parse(nominal, "<identified>")
     res = run_inprocess(hulls.course_change(hull, step_deg, veh, zz), load_preset("vbac"), nominal=veh)
@@ -164,8 +162,6 @@ def test_vbac_settles_on_the_otter_at_45_deg_linearized_about_the_nominal_trajec
     the nominal trajectory x2d there, as eq. (5) defines A(t), and it settles without overshoot."""
     gear = {"K_per_s": 2.10937, "T_s": 0.997101, "alpha_s2_rad2": 31.9794, "rudder_max_deg": 35.0,
             "rudder_lag_s": 0.09944}
-    from usv_mav.experiments import hulls
-
     zz = load_scenario("ident-otter")
     veh = VEHICLE_PARAMS.parse(gear, "<identified>")
     tail_s = hulls.TAIL_S * hull_scales(zz.vehicle)[0] / hulls.REF_TAU_S
