@@ -22,6 +22,11 @@ params_file: /var/lib/usv-autopilot/params.json
 # of plain Python on a 2 GHz x86 core (tools/bench.py --section core), more on an ARM companion. auto: plain
 # Python, with a line saying so, when numba is not installed.
 compiled_kernels: auto
+# The daemon under SCHED_FIFO at this priority with its memory locked, as ArduPilot's Linux main loop (12), so
+# other processes on the companion computer (a camera pipeline, a logger) never make a rudder command wait for
+# a core. Needs root or LimitRTPRIO=12 and LimitMEMLOCK=infinity (configs/usv-autopilot.service); refused, it
+# says so in one line and steers at the ordinary priority. null or 0: the ordinary scheduler.
+realtime_priority: 12
 # The ground station: over the companion's network (Wi-Fi, LTE, a radio bridge). udpout sends to the laptop
 # running QGroundControl or MAVProxy (its address here); udpin:0.0.0.0:14550 listens and answers whoever
 # connects. Sign the link at sea: the key file holds a passphrase (MAVProxy: signing key PASSPHRASE), mode 600.

@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -115,8 +116,16 @@ def format_flood(res: dict) -> str:
     return "\n".join(lines)
 
 
-def junk_section(duration_s: float, senders: int, rate_hz: float, preset_name: str = "vbac") -> dict:
-    """Realtime SITL with and without junk from ``senders`` distinct addresses at the vehicle port."""
+def cpu_hogs(n: int) -> list:
+    """``n`` CPU-bound processes at the ordinary priority: what else a companion computer runs (a camera pipeline,
+    a logger), or another job on the same cores."""
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+
+
+def junk_section(duration_s: float, senders: int, rate_hz: float, preset_name: str = "vbac",
+                 realtime_priority: int = 0, hogs: int = 0) -> dict:
+    """Realtime SITL with and without junk from ``senders`` distinct addresses at the vehicle port, the daemon at
+    SCHED_FIFO ``realtime_priority`` (0: the ordinary scheduler), beside ``hogs`` CPU-bound processes."""
     import threading
 
     from sim_vehicle.scenario import load_scenario
@@ -127,7 +136,8 @@ def junk_section(duration_s: float, senders: int, rate_hz: float, preset_name: s
 
     scen = load_scenario("weak").with_overrides(duration_s=duration_s)
     preset = load_preset(preset_name, scen.name)
-    out = {"preset": preset_name, "duration_s": duration_s, "senders": senders, "rate_hz": rate_hz}
+    out = {"preset": preset_name, "duration_s": duration_s, "senders": senders, "rate_hz": rate_hz,
+           "realtime_priority": realtime_priority, "hogs": hogs}
     for label in ("quiet", "junk"):
         port, gport = free_udp_port(), free_udp_port()
         flood = JunkFlood(("127.0.0.1", port), senders, rate_hz, seed=12) if label == "junk" else None
@@ -138,21 +148,30 @@ def junk_section(duration_s: float, senders: int, rate_hz: float, preset_name: s
 
         th = threading.Thread(target=start_when_steered, daemon=True)
         th.start()
-        res = run_sitl(scen, preset, None, argparse.Namespace(clock="realtime", port=port,
-                                                              gcs=f"udpin:127.0.0.1:{gport}"))
+        load = cpu_hogs(hogs)
+        try:
+            res = run_sitl(scen, preset, None, argparse.Namespace(clock="realtime", port=port,
+                                                                  gcs=f"udpin:127.0.0.1:{gport}"),
+                           autopilot_extra=("--realtime-priority", str(realtime_priority)))
+        finally:
+            for h in load:
+                h.kill()
+                h.wait()
         th.join(60.0)
         ast = res.sitl["autopilot"]
         out[label] = {**ast["latency_us"], "arrival_p99": ast["arrival_latency_us"]["p99"],
                       "cpu_p99": ast["cpu_latency_us"]["p99"],
                       "itae_deg_s2": res.summary["itae_deg_s2"], "attitudes": ast["attitudes"],
                       "commands": ast["commands"], "vehicle_link": ast["vehicle_link"],
-                      "flood": flood.stats if flood is not None else None}
+                      "flood": flood.stats if flood is not None else None, "scheduling": ast.get("scheduling")}
     return out
 
 
 def format_junk(res: dict) -> str:
     lines = [f"junk at the vehicle port (realtime SITL, {res['preset']}, {res['duration_s']:g} s, {res['senders']} "
-             f"one-datagram senders at {res['rate_hz']:g}/s, each its own loopback address)"]
+             f"one-datagram senders at {res['rate_hz']:g}/s, each its own loopback address; daemon "
+             f"{'SCHED_FIFO ' + str(res['realtime_priority']) if res['realtime_priority'] else 'ordinary scheduler'}"
+             f", beside {res['hogs']} CPU-bound processes)"]
     for label in ("quiet", "junk"):
         r = res[label]
         fl = r["flood"] or {}
@@ -223,6 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--junk-senders", type=int, default=20000, help="junk section: distinct one-datagram senders")
     p.add_argument("--junk-hz", type=float, default=1400.0, help="junk section: senders started per second")
     p.add_argument("--junk-s", type=float, default=20.0, help="length of each junk-section run [s]")
+    p.add_argument("--realtime-priority", type=int, default=0,
+                   help="junk section: the daemon's SCHED_FIFO priority (0: the ordinary scheduler)")
+    p.add_argument("--hogs", type=int, default=0, help="junk section: CPU-bound processes running beside it")
     p.add_argument("--flood-hz", type=float, default=500.0, help="ground-station flood rate [msg/s]")
     p.add_argument("--flood-s", type=float, default=20.0, help="length of each flood-section run [s]")
     p.add_argument("--json", type=Path, default=None, help="also write the JSON here")
@@ -248,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
         res["flood"] = flood_section(args.flood_s, args.flood_hz)
         tables.append(format_flood(res["flood"]))
     if args.section in ("junk", "all"):
-        res["junk"] = junk_section(args.junk_s, args.junk_senders, args.junk_hz)
+        res["junk"] = junk_section(args.junk_s, args.junk_senders, args.junk_hz,
+                                   realtime_priority=args.realtime_priority, hogs=args.hogs)
         tables.append(format_junk(res["junk"]))
     print("\n\n".join(tables))
     text = json.dumps(res, indent=1)

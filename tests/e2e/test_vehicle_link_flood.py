@@ -22,6 +22,7 @@ from usv_mav.testing.flood import JunkFlood, wait_for_relayed_attitude
 
 SENDERS = 20_000
 DURATION_S = 20.0
+REALTIME_PRIORITY = 12  # as on a boat (configs/autopilot-boat.yaml); ArduPilot's Linux main loop runs at 12
 
 
 def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path):
@@ -45,7 +46,8 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     th = threading.Thread(target=when_the_boat_is_steered, daemon=True)
     th.start()
     res = run_sitl(scen, preset, tmp_path, argparse.Namespace(clock="realtime", port=port, no_plots=True,
-                                                               gcs=f"udpin:127.0.0.1:{gport}"))
+                                                               gcs=f"udpin:127.0.0.1:{gport}"),
+                   autopilot_extra=("--realtime-priority", str(REALTIME_PRIORITY)))
     th.join(60.0)
     refused = no_ports() - refused0
     fs = flood.stats
@@ -65,21 +67,25 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
           f"{lat['p50']:.0f}/{lat['p99']:.0f}/{lat['max']:.0f} us, from arrival {arr['p50']:.0f}/{arr['p99']:.0f}/"
           f"{arr['max']:.0f} us, of it the daemon's own CPU {cpu['p50']:.0f}/{cpu['p99']:.0f}/{cpu['max']:.0f} us; "
           f"{ap['attitudes']} ATTITUDEs, {ap['commands']} commands; load average {load:.1f} on {os.cpu_count()} "
-          f"cores")
+          f"cores; daemon scheduling {ap.get('scheduling')}")
     assert started.get("t_ms") is not None, "the daemon never relayed an ATTITUDE"
     assert fs["senders"] == SENDERS and fs["sent"] >= 0.99 * SENDERS and fs["bind_errors"] == 0
     assert fs["answered_senders"] == 0 and fs["datagrams_back"] == 0  # no fake sender ever heard back
     assert abs(itae / quiet - 1.0) < 0.05
     # The junk must not cost the loop. The vehicle socket is connected to the boat once learned, so the kernel
-    # refuses the junk before the daemon sees it (usv_mav.mavlink.link.UdpPeers), and the simulator runs
-    # SCHED_BATCH (usv_mav.cli.vehicle.batch_scheduling): on a boat the flight controller is another processor.
-    # Asserted: the median command latency (wall-clock) and the p99 of the daemon's own CPU time of it under
-    # 5 ms (pymavlink's udpin answering all 20,000 senders made the latency 0.9 s at the p99). The wall-clock
-    # p99 (the issue asks 5 ms) is printed: alone on this VM 2.04-2.25 ms and once 6.37 ms, in three fresh clones' CI runs
-    # below 5 ms twice and 5.22 ms once, with the CPU-time p99 at 2.0 ms: the daemon waiting for a core of a
-    # shared VM, not working (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted
-    # holds beside the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
+    # refuses the junk before the daemon sees it (usv_mav.mavlink.link.UdpPeers), the simulator runs SCHED_BATCH
+    # (usv_mav.common.scheduling.batch_scheduling: on a boat the flight controller is another processor), and the
+    # daemon runs SCHED_FIFO 12 as the boat config asks (realtime_priority). Asserted: the median command
+    # latency (wall-clock) and the p99 of the daemon's own CPU time of it under 5 ms (pymavlink's udpin answering
+    # all 20,000 senders made the latency 0.9 s at the p99). The wall-clock p99 (the issue asks 5 ms) is printed,
+    # not asserted: it measured 1.3-4.2 ms in 9 runs alone on this VM, but with SCHED_FIFO too a single
+    # ATTITUDE still waited up to 9.7 ms at 2.1 ms of CPU time, and in one of three fresh clones' CI runs before
+    # it the p99 was 5.22 ms: the hypervisor taking the VM's core (steal time), which no priority inside it
+    # can prevent (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted holds beside
+    # the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
     assert res.sitl["vehicle"]["batch_scheduling"] is hasattr(os, "SCHED_BATCH")
+    if os.geteuid() == 0:  # root (as CI): the daemon got what the boat config asks for
+        assert ap["scheduling"]["policy"] == "fifo" and ap["scheduling"]["priority"] == REALTIME_PRIORITY
     assert lat["p50"] < 5000.0 and cpu["p99"] < 5000.0
     assert ap["commands"] == ap["attitudes"] >= 0.95 * DURATION_S * 50  # every ATTITUDE answered
     # The junk did arrive: the vehicle socket, connected to the boat it learned, made the kernel refuse it

@@ -8,6 +8,7 @@ from pathlib import Path
 from ..autopilot.mission import save_items
 from ..common.cli import OneLineParser, run_main
 from ..common.fileio import check_writable, write_json, write_problem
+from ..common.scheduling import realtime_scheduling
 from ..common.units import rad_to_deg
 from ..mavlink.actuators import ACTUATORS
 from ..mavlink.config import DEFAULT_GCS_URL, load_service_config
@@ -39,6 +40,9 @@ def build_parser() -> OneLineParser:
                    help="run the control laws as machine code (numba, the 'fast' extra; compiled at start, cached "
                         "per machine): auto when numba is installed, on (required), off (default: the config's "
                         "compiled_kernels, off)")
+    p.add_argument("--realtime-priority", type=int, default=None, metavar="N",
+                   help="run under SCHED_FIFO at priority N (1..99; 0: the ordinary scheduler) with memory locked, "
+                        "as ArduPilot's Linux main loop does (12); needs root or CAP_SYS_NICE (docs/on-a-boat.md)")
     p.add_argument("--tlog", type=Path, default=None, help="write the vehicle link's MAVLink traffic here (.tlog)")
     p.add_argument("--trace", type=Path, default=None, help="write one CSV row per command (time, rudder, signals)")
     p.add_argument("--stats", type=Path, default=None, help="write a JSON summary here at exit")
@@ -77,7 +81,8 @@ def _main(argv: list[str] | None) -> int:
                               params_file=args.params_file, sets=sets,
                               gcs_url="none" if args.no_gcs else args.gcs, gcs_key_file=args.gcs_key_file,
                               gcs_sign_state_file=args.gcs_sign_state_file, mission=args.mission,
-                              mission_file=args.mission_file, compiled_kernels=args.compiled_kernels)
+                              mission_file=args.mission_file, compiled_kernels=args.compiled_kernels,
+                              realtime_priority=args.realtime_priority)
     if args.mission and cfg.mission_file is not None:
         save_items(cfg.mission_file, cfg.plan.items)  # the plan given at start is the persisted one from now on
     watch = (sys.stdin.fileno(),) if args.exit_on_stdin_eof else ()
@@ -86,11 +91,19 @@ def _main(argv: list[str] | None) -> int:
     if cfg.store.path is not None and (why := write_problem(cfg.store.path)) is not None:
         print(f"{PROG}: warning: params_file = {str(cfg.store.path)!r}: {why}: parameter changes from a ground "
               f"station take effect but are NOT saved (docs/ground-station.md)", file=sys.stderr, flush=True)
+    sched = {"policy": "other", "priority": 0, "memory_locked": False, "refused": []}
+    if cfg.realtime_priority:  # after the kernels compiled and the links opened, before the first datagram
+        sched = realtime_scheduling(cfg.realtime_priority)
+        for why in sched["refused"]:
+            print(f"{PROG}: warning: realtime_priority = {cfg.realtime_priority}: {why}; running without it "
+                  f"(docs/on-a-boat.md)", file=sys.stderr, flush=True)
     ap = service.autopilot
     print(f"{PROG}: {cfg.preset.name} ({cfg.preset.kind}), {ap.mode}{' armed' if ap.armed else ''}, target "
           f"{rad_to_deg(ap.target_course_rad):g} deg, rudder by {service.actuator.name} on servo "
           f"{cfg.store.paramset('servo').channel}, vehicle {cfg.vehicle_url}, ground station "
-          f"{cfg.gcs_url or 'none'}{' (signed)' if cfg.gcs_key else ''}, mission of {len(cfg.plan)} items",
+          f"{cfg.gcs_url or 'none'}{' (signed)' if cfg.gcs_key else ''}, mission of {len(cfg.plan)} items"
+          f"{', SCHED_FIFO ' + str(sched['priority']) if sched['policy'] == 'fifo' else ''}"
+          f"{', memory locked' if sched['memory_locked'] else ''}",
           file=sys.stderr, flush=True)
     try:
         service.run()
@@ -99,7 +112,7 @@ def _main(argv: list[str] | None) -> int:
     finally:
         service.shutdown()
         if args.stats is not None:
-            write_json(args.stats, service.stats())
+            write_json(args.stats, {**service.stats(), "scheduling": sched})
     return 0
 
 

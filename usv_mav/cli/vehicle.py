@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -11,6 +10,7 @@ from sim_vehicle.scenario import load_scenario
 
 from ..common.cli import OneLineParser, run_main
 from ..common.fileio import write_json
+from ..common.scheduling import batch_scheduling
 
 
 def build_parser() -> OneLineParser:
@@ -44,19 +44,6 @@ def build_parser() -> OneLineParser:
 
 def main(argv: list[str] | None = None) -> int:
     return run_main(PROG, lambda: _main(argv))
-
-
-def batch_scheduling() -> bool:
-    """On Linux, SCHED_BATCH for this process: its wake-ups never preempt another process. On a boat the flight
-    controller is another processor; in the SITL it shares the cores with the autopilot, and without this a
-    rudder command the autopilot writes wakes the simulator, which took the autopilot's core in the middle of
-    its sendto (about 0.4 ms of the autopilot's command latency, measured, docs/reliability.md). Unprivileged;
-    False where the platform has no SCHED_BATCH."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
-    except (AttributeError, OSError):
-        return False
-    return True
 
 
 def _main(argv: list[str] | None) -> int:

@@ -16,6 +16,7 @@ from ..autopilot.vehicle_model import VEHICLE_PARAMS
 from ..common.configfiles import configs_dir, load_yaml
 from ..common.errors import ConfigError, UsageError
 from ..common.netaddr import parse_url
+from ..common.scheduling import REALTIME_PRIORITY_MAX, REALTIME_PRIORITY_MIN
 from ..autopilot import jit
 from .gcs.link import signing_state_default
 from .plan import ItemRefused, decode_plan, load_plan_file
@@ -24,7 +25,7 @@ from .signing import load_key
 CONFIG_KEYS = ("description", "vehicle", "controller", "gains_scenario", "vehicle_model", "params_file",
                "fallback_controller", "link", "actuator", "servo", "autopilot", "failsafe",
                "gcs_url", "gcs_key_file", "gcs_sign_state_file", "gcs", "manoeuvre", "mission_file", "mission",
-               "guidance", "compiled_kernels")
+               "guidance", "compiled_kernels", "realtime_priority")
 COMPILED_KERNELS = ("auto", "on", "off")
 DEFAULT_VEHICLE_URL = "udpin:127.0.0.1:14551"
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl and MAVProxy listen
@@ -43,6 +44,7 @@ class ServiceConfig:
     mission_file: Path | None = None  # where the plan uploaded by a ground station persists
     plan: Plan = EMPTY  # the plan at start (the mission file's, or --mission's)
     compiled_kernels: str = "off"  # the controllers' kernels as machine code: auto, on (numba required) or off
+    realtime_priority: int = 0  # SCHED_FIFO priority of the daemon, 1..99 (0: the ordinary scheduler)
 
 
 def default_config_path() -> Path:
@@ -61,7 +63,7 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
                         params_file: str | None = None, sets: list[str] = (), gcs_url: str | None = None,
                         gcs_key_file: str | None = None, gcs_sign_state_file: str | None = None,
                         mission: str | None = None, mission_file: str | None = None,
-                        compiled_kernels: str | None = None) -> ServiceConfig:
+                        compiled_kernels: str | None = None, realtime_priority: int | None = None) -> ServiceConfig:
     """Defaults, then the YAML file, then the persisted parameter file, then the command line."""
     path = Path(path) if path is not None else default_config_path()
     src = str(path)
@@ -133,7 +135,21 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
             except ItemRefused as exc:
                 raise ConfigError(f"{mpath}: {exc.text}") from None
     return ServiceConfig(url, preset, store, src, fallback, gurl, key, sstate, mpath, plan,
-                         _compiled_kernels(data, src, compiled_kernels))
+                         _compiled_kernels(data, src, compiled_kernels), _realtime_priority(data, src, realtime_priority))
+
+
+def _realtime_priority(data: dict, src: str, given: int | None) -> int:
+    """realtime_priority (config) or --realtime-priority: the daemon's SCHED_FIFO priority, 1..99, or 0 / null
+    for the ordinary scheduler (the default; usv_mav.common.scheduling)."""
+    what, v = ("--realtime-priority", given) if given is not None else (f"{src}: realtime_priority",
+                                                                          data.get("realtime_priority"))
+    if v is None:
+        return 0
+    if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or REALTIME_PRIORITY_MIN <= v <= REALTIME_PRIORITY_MAX):
+        raise ConfigError(f"{what} = {v!r}: expected an integer SCHED_FIFO priority {REALTIME_PRIORITY_MIN}.."
+                          f"{REALTIME_PRIORITY_MAX} (ArduPilot's main loop runs at 12), or 0 for the ordinary "
+                          f"scheduler")
+    return v
 
 
 def _compiled_kernels(data: dict, src: str, given: str | None) -> str:

@@ -1,0 +1,76 @@
+"""How the operating system schedules a process: real-time for the autopilot daemon, batch for the simulator.
+
+The daemon answers each ATTITUDE within a millisecond of its own CPU time, but on a machine whose cores other
+processes also want (a companion computer running a camera, a logger, a flood of datagrams it refuses) the
+ordinary time-sharing scheduler can leave it waiting for a core for a whole time slice, several milliseconds.
+ArduPilot's Linux HAL runs its main loop under ``SCHED_FIFO`` (priority 12, ``APM_LINUX_MAIN_PRIORITY`` in
+``libraries/AP_HAL_Linux/Scheduler.cpp``) and locks its memory (``mlockall``) for that reason; the daemon does
+the same when asked (``realtime_priority`` in its config, ``--realtime-priority``). The daemon only sleeps in
+``select`` between datagrams, so a real-time priority cannot starve the machine, and Linux keeps 5 % of every
+second for the other processes anyway (``/proc/sys/kernel/sched_rt_runtime_us``). Measured in
+docs/reliability.md."""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+import resource
+import sys
+
+REALTIME_PRIORITY_MIN, REALTIME_PRIORITY_MAX = 1, 99  # SCHED_FIFO's range on Linux (sched_get_priority_max)
+MCL_CURRENT, MCL_FUTURE = 1, 2  # <sys/mman.h> on Linux
+
+
+def realtime_scheduling(priority: int) -> dict:
+    """This process under SCHED_FIFO at ``priority`` with its memory locked. Needs root, CAP_SYS_NICE or an
+    rtprio limit (``ulimit -r``, ``LimitRTPRIO=`` of systemd) for the priority, CAP_IPC_LOCK or an unlimited
+    memlock limit (``LimitMEMLOCK=infinity``) for the lock. Returns what was granted, ``{"policy": "fifo" |
+    "other", "priority": int, "memory_locked": bool, "refused": [reasons]}``: a refusal is reported, never
+    fatal, because the boat is better steered at an ordinary priority than not at all."""
+    out = {"policy": "other", "priority": 0, "memory_locked": False, "refused": []}
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        out["policy"], out["priority"] = "fifo", priority
+    except AttributeError:
+        out["refused"].append("this platform has no SCHED_FIFO")
+    except OSError as exc:
+        out["refused"].append(f"SCHED_FIFO priority {priority}: {exc.strerror} (needs root, CAP_SYS_NICE or an "
+                              f"rtprio limit: LimitRTPRIO= in the systemd unit)")
+    why = _lock_memory()
+    if why is None:
+        out["memory_locked"] = True
+    else:
+        out["refused"].append(f"mlockall: {why}")
+    return out
+
+
+def _lock_memory() -> str | None:
+    """mlockall(MCL_CURRENT | MCL_FUTURE), so no page of the daemon is ever paged out under it; None when done.
+    Only where the lock cannot later make an allocation fail: as root or with an unlimited memlock limit (a
+    finite limit with MCL_FUTURE would turn the daemon's growth past it into MemoryError)."""
+    if not sys.platform.startswith("linux"):
+        return "not on this platform"
+    soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
+    if soft != resource.RLIM_INFINITY and os.geteuid() != 0:
+        return f"the memlock limit is {soft} bytes, not unlimited (LimitMEMLOCK=infinity in the systemd unit)"
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
+    except OSError as exc:
+        return f"no libc ({exc})"
+    if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
+        return os.strerror(ctypes.get_errno())
+    return None
+
+
+def batch_scheduling() -> bool:
+    """On Linux, SCHED_BATCH for this process: its wake-ups never preempt another process. On a boat the flight
+    controller is another processor; in the SITL it shares the cores with the autopilot, and without this a
+    rudder command the autopilot writes wakes the simulator, which took the autopilot's core in the middle of
+    its sendto (about 0.4 ms of the autopilot's command latency, measured, docs/reliability.md). Unprivileged;
+    False where the platform has no SCHED_BATCH."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError):
+        return False
+    return True
