@@ -17,6 +17,13 @@ junk section:
   * the same latency (and its p99 from the kernel's arrival time of the ATTITUDE) while --junk-senders one-datagram
     senders, each its own 127.0.0.0/8 address listening for an answer (usv_mav/testing/flood.py), hit the
     autopilot's vehicle port at --junk-hz, beside a quiet run: ITAE, how many senders were answered (0 wanted).
+stalls section:
+  * how often this machine takes the core away from a thread that wants it: one thread at SCHED_FIFO
+    --realtime-priority (where permitted) spins on the clock for --stalls-s seconds in 0.5 s bursts (under the
+    kernel's real-time throttle) and counts the gaps between consecutive clock reads, with the VM's steal time
+    (/proc/stat) over the same seconds. No process of ours can preempt that thread; what stops it is the
+    hypervisor or an interrupt. The share of 1 ms windows hit by a gap of 3 ms or more bounds how often a
+    command that needs 1 ms of CPU can wait 3 ms more, at any priority.
 core section: tools/bench_core.py (controller update cost, in-process simulation speed).
 campaign section: tools/bench_campaign.py (the compiled in-process run against the plain one: CPU per 100 s
 run, runs/s/core, the speed-up and the agreement, on the same machine in the same run).
@@ -186,6 +193,68 @@ def format_junk(res: dict) -> str:
     return "\n".join(lines)
 
 
+def steal_ticks() -> int:
+    """The VM's steal time so far, in USER_HZ ticks summed over the cores (0 where /proc/stat has none)."""
+    try:
+        with open("/proc/stat") as f:
+            cpu = f.readline().split()
+        return int(cpu[8]) if len(cpu) > 8 else 0
+    except OSError:
+        return 0
+
+
+def stalls_section(duration_s: float, realtime_priority: int) -> dict:
+    """Gaps in a spinning thread at SCHED_FIFO ``realtime_priority`` (usv_mav.common.scheduling)."""
+    from usv_mav.common.scheduling import realtime_scheduling
+
+    sched = realtime_scheduling(realtime_priority) if realtime_priority else {"policy": "other", "refused": []}
+    clock = time.perf_counter_ns
+    edges_us = (100, 300, 1000, 3000, 10000)
+    counts = [0] * len(edges_us)
+    worst_ns = spun_ns = 0
+    big_gaps_ns = []
+    ticks0, hz = steal_ticks(), os.sysconf("SC_CLK_TCK")
+    t_end = clock() + int(duration_s * 1e9)
+    while clock() < t_end:
+        last = t0 = clock()
+        burst_end = t0 + 500_000_000
+        while last < burst_end:
+            now = clock()
+            gap = now - last
+            if gap > 100_000:
+                for i, e in enumerate(edges_us):
+                    if gap >= e * 1000:
+                        counts[i] += 1
+                if gap >= 3_000_000:
+                    big_gaps_ns.append(gap)
+                worst_ns = max(worst_ns, gap)
+            last = now
+        spun_ns += last - t0
+        time.sleep(0.1)  # below the real-time throttle (95 % of each second), so the kernel never stops it
+    steal_s = (steal_ticks() - ticks0) / hz
+    spun_s = spun_ns / 1e9
+    # a 1 ms stretch of work is hit by a gap of >= 3 ms if the gap starts inside it: one window per gap
+    hit_share = len(big_gaps_ns) * 1e-3 / spun_s if spun_s else float("nan")
+    return {"duration_s": duration_s, "spun_s": spun_s, "scheduling": sched,
+            "gaps_at_least_us": dict(zip([str(e) for e in edges_us], counts)), "worst_gap_us": worst_ns / 1e3,
+            "gaps_3ms_per_s": len(big_gaps_ns) / spun_s if spun_s else float("nan"),
+            "stalled_share_3ms": sum(big_gaps_ns) / 1e9 / spun_s if spun_s else float("nan"),
+            "one_ms_windows_hit_share": hit_share, "steal_s": steal_s, "cores": os.cpu_count()}
+
+
+def format_stalls(res: dict) -> str:
+    g = res["gaps_at_least_us"]
+    sch = res["scheduling"]
+    who = (f"SCHED_FIFO {sch.get('priority')}" if sch.get("policy") == "fifo"
+           else f"the ordinary scheduler ({'; '.join(sch.get('refused') or []) or 'asked'})")
+    return "\n".join([
+        f"stalls of a spinning thread under {who}, {res['spun_s']:.1f} s spun",
+        "  gaps >= " + ", ".join(f"{k} us: {v}" for k, v in g.items()) + f"; worst {res['worst_gap_us']:.0f} us",
+        f"  gaps >= 3 ms: {res['gaps_3ms_per_s']:.2f} per second, {100 * res['stalled_share_3ms']:.2f} % of the time; "
+        f"a 1 ms stretch of work is hit by one {100 * res['one_ms_windows_hit_share']:.3f} % of the time",
+        f"  steal time of the VM over the run: {res['steal_s']:.2f} s on {res['cores']} cores"])
+
+
 def sitl_section(latency_s: float, presets: list[str]) -> dict:
     from sim_vehicle.scenario import load_scenario
     from usv_mav.autopilot.presets import load_preset
@@ -237,13 +306,14 @@ def format_sitl(res: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--section", choices=("core", "sitl", "flood", "campaign", "junk", "all"), default="all")
+    p.add_argument("--section", choices=("core", "sitl", "flood", "campaign", "junk", "stalls", "all"), default="all")
     p.add_argument("--repeats", type=int, default=20, help="compiled runs per preset (campaign section)")
     p.add_argument("--junk-senders", type=int, default=20000, help="junk section: distinct one-datagram senders")
     p.add_argument("--junk-hz", type=float, default=1400.0, help="junk section: senders started per second")
     p.add_argument("--junk-s", type=float, default=20.0, help="length of each junk-section run [s]")
     p.add_argument("--realtime-priority", type=int, default=0,
-                   help="junk section: the daemon's SCHED_FIFO priority (0: the ordinary scheduler)")
+                   help="junk and stalls sections: SCHED_FIFO priority (0: the ordinary scheduler)")
+    p.add_argument("--stalls-s", type=float, default=20.0, help="stalls section: seconds of spinning")
     p.add_argument("--hogs", type=int, default=0, help="junk section: CPU-bound processes running beside it")
     p.add_argument("--flood-hz", type=float, default=500.0, help="ground-station flood rate [msg/s]")
     p.add_argument("--flood-s", type=float, default=20.0, help="length of each flood-section run [s]")
@@ -273,6 +343,9 @@ def main(argv: list[str] | None = None) -> int:
         res["junk"] = junk_section(args.junk_s, args.junk_senders, args.junk_hz,
                                    realtime_priority=args.realtime_priority, hogs=args.hogs)
         tables.append(format_junk(res["junk"]))
+    if args.section == "stalls":  # not in all: it takes a core at real-time priority for its seconds
+        res["stalls"] = stalls_section(args.stalls_s, args.realtime_priority)
+        tables.append(format_stalls(res["stalls"]))
     print("\n\n".join(tables))
     text = json.dumps(res, indent=1)
     print(text)

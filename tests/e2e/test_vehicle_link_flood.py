@@ -78,11 +78,11 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     # daemon runs SCHED_FIFO 12 as the boat config asks (realtime_priority). Asserted: the median command
     # latency (wall-clock) and the p99 of the daemon's own CPU time of it under 5 ms (pymavlink's udpin answering
     # all 20,000 senders made the latency 0.9 s at the p99). The wall-clock p99 (the issue asks 5 ms) is printed,
-    # not asserted: it measured 1.3-4.2 ms in 9 runs alone on this VM, but with SCHED_FIFO too a single
-    # ATTITUDE still waited up to 9.7 ms at 2.1 ms of CPU time, and in one of three fresh clones' CI runs before
-    # it the p99 was 5.22 ms: the hypervisor taking the VM's core (steal time), which no priority inside it
-    # can prevent (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted holds beside
-    # the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
+    # not asserted: alone on this VM 1.35-4.43 ms in 12 runs under SCHED_FIFO and 1.91-5.21 ms in 6 without it,
+    # and even under SCHED_FIFO an ATTITUDE sometimes waits up to 9.9 ms at 2.7 ms of CPU time, while a thread
+    # spinning at the same priority just before saw no gap over 1.4 ms (tools/bench.py --section stalls). The cause
+    # of those waits is not found (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted
+    # holds beside the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
     assert res.sitl["vehicle"]["batch_scheduling"] is hasattr(os, "SCHED_BATCH")
     if os.geteuid() == 0:  # root (as CI): the daemon got what the boat config asks for
         assert ap["scheduling"]["policy"] == "fifo" and ap["scheduling"]["priority"] == REALTIME_PRIORITY
