@@ -203,10 +203,35 @@ def steal_ticks() -> int:
         return 0
 
 
+def full_collection_ms(repeats: int = 5) -> dict:
+    """A full garbage collection with the daemon's modules loaded, before and after freeze_startup_heap (the
+    daemon's start-up), median of ``repeats`` [ms]."""
+    import gc
+    import statistics
+
+    import usv_mav.cli.autopilot  # noqa: F401  (the daemon's imports: its heap at start, without its config)
+    from usv_mav.common.scheduling import freeze_startup_heap
+
+    def timed() -> float:
+        out = []
+        for _ in range(repeats):
+            t0 = time.perf_counter_ns()
+            gc.collect()
+            out.append((time.perf_counter_ns() - t0) / 1e6)
+        return statistics.median(out)
+
+    before, objects = timed(), len(gc.get_objects())
+    frozen = freeze_startup_heap()
+    after = timed()
+    gc.unfreeze()
+    return {"objects": objects, "frozen": frozen, "full_collection_ms": before, "after_freeze_ms": after}
+
+
 def stalls_section(duration_s: float, realtime_priority: int) -> dict:
     """Gaps in a spinning thread at SCHED_FIFO ``realtime_priority`` (usv_mav.common.scheduling)."""
     from usv_mav.common.scheduling import realtime_scheduling
 
+    heap = full_collection_ms()
     sched = realtime_scheduling(realtime_priority) if realtime_priority else {"policy": "other", "refused": []}
     clock = time.perf_counter_ns
     edges_us = (100, 300, 1000, 3000, 10000)
@@ -239,20 +264,23 @@ def stalls_section(duration_s: float, realtime_priority: int) -> dict:
             "gaps_at_least_us": dict(zip([str(e) for e in edges_us], counts)), "worst_gap_us": worst_ns / 1e3,
             "gaps_3ms_per_s": len(big_gaps_ns) / spun_s if spun_s else float("nan"),
             "stalled_share_3ms": sum(big_gaps_ns) / 1e9 / spun_s if spun_s else float("nan"),
-            "one_ms_windows_hit_share": hit_share, "steal_s": steal_s, "cores": os.cpu_count()}
+            "one_ms_windows_hit_share": hit_share, "steal_s": steal_s, "cores": os.cpu_count(), "gc": heap}
 
 
 def format_stalls(res: dict) -> str:
     g = res["gaps_at_least_us"]
     sch = res["scheduling"]
     who = (f"SCHED_FIFO {sch.get('priority')}" if sch.get("policy") == "fifo"
-           else f"the ordinary scheduler ({'; '.join(sch.get('refused') or []) or 'asked'})")
+           else "the ordinary scheduler" + (f" (refused: {'; '.join(sch['refused'])})" if sch.get("refused") else ""))
     return "\n".join([
         f"stalls of a spinning thread under {who}, {res['spun_s']:.1f} s spun",
         "  gaps >= " + ", ".join(f"{k} us: {v}" for k, v in g.items()) + f"; worst {res['worst_gap_us']:.0f} us",
         f"  gaps >= 3 ms: {res['gaps_3ms_per_s']:.2f} per second, {100 * res['stalled_share_3ms']:.2f} % of the time; "
         f"a 1 ms stretch of work is hit by one {100 * res['one_ms_windows_hit_share']:.3f} % of the time",
-        f"  steal time of the VM over the run: {res['steal_s']:.2f} s on {res['cores']} cores"])
+        f"  steal time of the VM over the run: {res['steal_s']:.2f} s on {res['cores']} cores",
+        f"  a full garbage collection with the daemon's {res['gc']['objects']} start-up objects: "
+        f"{res['gc']['full_collection_ms']:.2f} ms; after freeze_startup_heap ({res['gc']['frozen']} frozen): "
+        f"{res['gc']['after_freeze_ms']:.3f} ms"])
 
 
 def sitl_section(latency_s: float, presets: list[str]) -> dict:

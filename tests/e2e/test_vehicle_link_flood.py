@@ -67,7 +67,7 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
           f"{lat['p50']:.0f}/{lat['p99']:.0f}/{lat['max']:.0f} us, from arrival {arr['p50']:.0f}/{arr['p99']:.0f}/"
           f"{arr['max']:.0f} us, of it the daemon's own CPU {cpu['p50']:.0f}/{cpu['p99']:.0f}/{cpu['max']:.0f} us; "
           f"{ap['attitudes']} ATTITUDEs, {ap['commands']} commands; load average {load:.1f} on {os.cpu_count()} "
-          f"cores; daemon scheduling {ap.get('scheduling')}")
+          f"cores; daemon scheduling {ap.get('scheduling')}; garbage collections {ap.get('gc')}")
     assert started.get("t_ms") is not None, "the daemon never relayed an ATTITUDE"
     assert fs["senders"] == SENDERS and fs["sent"] >= 0.99 * SENDERS and fs["bind_errors"] == 0
     assert fs["answered_senders"] == 0 and fs["datagrams_back"] == 0  # no fake sender ever heard back
@@ -87,6 +87,9 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     if os.geteuid() == 0:  # root (as CI): the daemon got what the boat config asks for
         assert ap["scheduling"]["policy"] == "fifo" and ap["scheduling"]["priority"] == REALTIME_PRIORITY
     assert lat["p50"] < 5000.0 and cpu["p99"] < 5000.0
+    # The start-up heap is frozen (usv_mav.common.scheduling.freeze_startup_heap): a full collection that walks it
+    # costs 36 ms of CPU (tools/bench.py --section stalls); the loop's own collections stay far under a command.
+    assert ap["gc"]["frozen_at_start"] >= 20_000 and max(ap["gc"]["longest_us"]) < 1000.0
     assert ap["commands"] == ap["attitudes"] >= 0.95 * DURATION_S * 50  # every ATTITUDE answered
     # The junk did arrive: the vehicle socket, connected to the boat it learned, made the kernel refuse it
     # (Udp NoPorts is machine-wide, so other tests can only add to it).

@@ -8,7 +8,7 @@ from pathlib import Path
 from ..autopilot.mission import save_items
 from ..common.cli import OneLineParser, run_main
 from ..common.fileio import check_writable, write_json, write_problem
-from ..common.scheduling import realtime_scheduling
+from ..common.scheduling import GcPauses, freeze_startup_heap, realtime_scheduling
 from ..common.units import rad_to_deg
 from ..mavlink.actuators import ACTUATORS
 from ..mavlink.config import DEFAULT_GCS_URL, load_service_config
@@ -105,6 +105,8 @@ def _main(argv: list[str] | None) -> int:
           f"{', SCHED_FIFO ' + str(sched['priority']) if sched['policy'] == 'fifo' else ''}"
           f"{', memory locked' if sched['memory_locked'] else ''}",
           file=sys.stderr, flush=True)
+    frozen = freeze_startup_heap()  # last thing before the loop: what start-up built is never scanned again
+    pauses = GcPauses()
     try:
         service.run()
     except KeyboardInterrupt:
@@ -112,7 +114,8 @@ def _main(argv: list[str] | None) -> int:
     finally:
         service.shutdown()
         if args.stats is not None:
-            write_json(args.stats, {**service.stats(), "scheduling": sched})
+            write_json(args.stats, {**service.stats(), "scheduling": sched,
+                                    "gc": {**pauses.stats(), "frozen_at_start": frozen}})
     return 0
 
 

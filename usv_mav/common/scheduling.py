@@ -1,4 +1,5 @@
-"""How the operating system schedules a process: real-time for the autopilot daemon, batch for the simulator.
+"""How the operating system schedules a process: real-time for the autopilot daemon, batch for the simulator;
+and the garbage collector kept out of the daemon's loop.
 
 The daemon answers each ATTITUDE within a millisecond of its own CPU time, but on a machine whose cores other
 processes also want (a companion computer running a camera, a logger, a flood of datagrams it refuses) the
@@ -14,9 +15,11 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 import os
 import resource
 import sys
+import time
 
 REALTIME_PRIORITY_MIN, REALTIME_PRIORITY_MAX = 1, 99  # SCHED_FIFO's range on Linux (sched_get_priority_max)
 MCL_CURRENT, MCL_FUTURE = 1, 2  # <sys/mman.h> on Linux
@@ -74,3 +77,42 @@ def batch_scheduling() -> bool:
     except (AttributeError, OSError):
         return False
     return True
+
+
+def freeze_startup_heap() -> int:
+    """Collect once, then move every object alive now (modules, the dialect's message classes, the parameter
+    tables, the compiled kernels: about 50,000 objects) out of the garbage collector's sight (``gc.freeze``).
+    Without it every full collection in the loop traverses them all: 36 ms of CPU on this machine (tools/bench.py
+    --section stalls), at a
+    moment nobody chooses, in the middle of a rudder command. Call it once the daemon is set up, before its
+    loop. Returns how many objects were frozen."""
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
+
+
+class GcPauses:
+    """Times every garbage collection from now on (``gc.callbacks``): how many per generation, and the longest,
+    for the daemon's stats. Costs two clock reads per collection."""
+
+    def __init__(self) -> None:
+        self.count = [0, 0, 0]
+        self.longest_ns = [0, 0, 0]
+        self._t0 = 0
+        gc.callbacks.append(self._on_gc)
+
+    def _on_gc(self, phase: str, info: dict) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter_ns()
+            return
+        g = info.get("generation", 2)
+        self.count[g] += 1
+        self.longest_ns[g] = max(self.longest_ns[g], time.perf_counter_ns() - self._t0)
+
+    def close(self) -> None:
+        if self._on_gc in gc.callbacks:
+            gc.callbacks.remove(self._on_gc)
+
+    def stats(self) -> dict:
+        return {"collections": list(self.count), "longest_us": [round(n / 1e3, 1) for n in self.longest_ns],
+                "frozen_objects": gc.get_freeze_count()}
