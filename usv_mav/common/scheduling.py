@@ -82,10 +82,9 @@ def batch_scheduling() -> bool:
 def freeze_startup_heap() -> int:
     """Collect once, then move every object alive now (modules, the dialect's message classes, the parameter
     tables, the compiled kernels: about 50,000 objects) out of the garbage collector's sight (``gc.freeze``).
-    Without it every full collection in the loop traverses them all: 36 ms of CPU on this machine (tools/bench.py
-    --section stalls), at a
-    moment nobody chooses, in the middle of a rudder command. Call it once the daemon is set up, before its
-    loop. Returns how many objects were frozen."""
+    Without it every full collection in the loop traverses them all: 36 ms of CPU on this machine
+    (tools/bench.py --section stalls), at a moment nobody chooses, in the middle of a rudder command. Call it
+    once the daemon is set up, before its loop. Returns how many objects were frozen."""
     gc.collect()
     gc.freeze()
     return gc.get_freeze_count()
