@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import select
 import subprocess
 import time
@@ -230,9 +231,13 @@ def test_command_semantics_in_process(tmp_path):
 def test_bad_input_is_one_line(argv, needle, capsys):
     from usv_mav.cli.vehicle import main
 
+    policy = os.sched_getscheduler(0) if hasattr(os, "sched_getscheduler") else None
     assert main(argv) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("sim-vehicle: error:") and needle in lines[0], lines
+    # a refused start changes nothing of the calling process: it made this pytest worker SCHED_BATCH, and every
+    # autopilot daemon the worker started after it inherited that
+    assert policy is None or os.sched_getscheduler(0) == policy
 
 
 def test_bad_input_process_prints_no_traceback():

@@ -70,7 +70,8 @@ def test_an_ordinary_user_is_refused_in_words_and_keeps_running_at_the_ordinary_
     r = run_child(user=NOBODY)
     got = r["got"]
     assert got["policy"] == "other" and got["priority"] == 0 and got["memory_locked"] is False
-    assert r["policy"] == os.SCHED_OTHER and r["locked_kb"] == 0
+    # whatever the parent ran under (a pytest worker that ran sim-vehicle's main in-process is SCHED_BATCH)
+    assert r["policy"] in (os.SCHED_OTHER, os.SCHED_BATCH) and r["locked_kb"] == 0
     assert len(got["refused"]) == 2
     assert "SCHED_FIFO priority 12" in got["refused"][0] and "LimitRTPRIO" in got["refused"][0]
     assert "memlock limit is 8388608 bytes" in got["refused"][1] and "LimitMEMLOCK=infinity" in got["refused"][1]

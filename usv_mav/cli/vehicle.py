@@ -48,7 +48,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
-    batch = batch_scheduling()
     scenario = load_scenario(args.scenario)
     over = {}
     for key, value in (("duration_s", args.duration), ("control_rate_hz", args.rate), ("seed", args.seed)):
@@ -67,6 +66,7 @@ def _main(argv: list[str] | None) -> int:
     vehicle.install_signal_handlers()
     print(f"{PROG}: {scenario.name}, {sim.clock} at {vehicle.rate_hz:g} Hz, sysid {sim.sysid}/{sim.compid}, "
           f"rudder on servo {servo.channel}, talking on {', '.join(outs)}", file=sys.stderr, flush=True)
+    batch = batch_scheduling()  # only once the input is good: a refused start leaves the caller's process as it was
     try:
         vehicle.run(scenario.run.duration_s)
     except (Stopped, KeyboardInterrupt):
