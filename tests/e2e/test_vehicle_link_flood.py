@@ -67,7 +67,8 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
           f"{lat['p50']:.0f}/{lat['p99']:.0f}/{lat['max']:.0f} us, from arrival {arr['p50']:.0f}/{arr['p99']:.0f}/"
           f"{arr['max']:.0f} us, of it the daemon's own CPU {cpu['p50']:.0f}/{cpu['p99']:.0f}/{cpu['max']:.0f} us; "
           f"{ap['attitudes']} ATTITUDEs, {ap['commands']} commands; load average {load:.1f} on {os.cpu_count()} "
-          f"cores; daemon scheduling {ap.get('scheduling')}; garbage collections {ap.get('gc')}")
+          f"cores; daemon scheduling {ap.get('scheduling')}; garbage collections {ap.get('gc')}; where the "
+          f"latency went {ap.get('latency_schedule')}")
     assert started.get("t_ms") is not None, "the daemon never relayed an ATTITUDE"
     assert fs["senders"] == SENDERS and fs["sent"] >= 0.99 * SENDERS and fs["bind_errors"] == 0
     assert fs["answered_senders"] == 0 and fs["datagrams_back"] == 0  # no fake sender ever heard back
@@ -79,9 +80,11 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     # latency (wall-clock) and the p99 of the daemon's own CPU time of it under 5 ms (pymavlink's udpin answering
     # all 20,000 senders made the latency 0.9 s at the p99). The wall-clock p99 (the issue asks 5 ms) is printed,
     # not asserted: alone on this VM 1.35-4.43 ms in 12 runs under SCHED_FIFO and 1.91-5.21 ms in 6 without it,
-    # and even under SCHED_FIFO an ATTITUDE sometimes waits up to 9.9 ms at 2.7 ms of CPU time, while a thread
-    # spinning at the same priority just before saw no gap over 1.4 ms (tools/bench.py --section stalls). The cause
-    # of those waits is not found (docs/reliability.md). Issue 12 stays open on it. Not serial: what is asserted
+    # and even under SCHED_FIFO an ATTITUDE sometimes waits up to 13.8 ms: in the slowest commands the loop was
+    # never taken off its core and never waited for one, and the wall clock ran 2.4-10.4 ms ahead of its CPU
+    # time: the hypervisor's steal time (latency_schedule in the stats, printed above; docs/reliability.md).
+    # Asserted instead: the p99 without that time (2.88 and 1.88 ms in two runs on a busy host whose wall-clock
+    # p99 was 8.69 and 4.23 ms). Issue 12 stays open on the wall-clock figure. Not serial: what is asserted
     # holds beside the other worker (CPU-time p99 2.5 ms beside a campaign at a load average of 2.7).
     assert res.sitl["vehicle"]["batch_scheduling"] is hasattr(os, "SCHED_BATCH")
     if os.geteuid() == 0:  # root (as CI): the daemon got what the boat config asks for
@@ -89,6 +92,10 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     assert lat["p50"] < 5000.0 and cpu["p99"] < 5000.0
     # The start-up heap is frozen (usv_mav.common.scheduling.freeze_startup_heap): a full collection that walks it
     # costs 36 ms of CPU (tools/bench.py --section stalls); the loop's own collections stay far under a command.
+    sched = ap["latency_schedule"]  # where the wall-clock latency went (printed above), for every command
+    if sched["available"]:  # Linux: the wall-clock p99 less the time the loop sat on its core not running
+        assert sched["runqueue_wait_us"]["samples"] == ap["commands"]
+        assert sched["latency_less_unaccounted_us"]["p99"] < 5000.0
     assert ap["gc"]["frozen_at_start"] >= 20_000 and max(ap["gc"]["longest_us"]) < 1000.0
     assert ap["commands"] == ap["attitudes"] >= 0.95 * DURATION_S * 50  # every ATTITUDE answered
     # The junk did arrive: the vehicle socket, connected to the boat it learned, made the kernel refuse it

@@ -10,12 +10,14 @@ import os
 import resource
 import subprocess
 import sys
+import time
 
 import pytest
 import yaml
 
 from tests.helpers import ROOT
 from usv_mav.common.errors import ConfigError
+from usv_mav.common.scheduling import ThreadSchedStat
 from usv_mav.mavlink.config import load_service_config
 
 NOBODY = 65534
@@ -115,3 +117,20 @@ def test_the_config_default_is_the_ordinary_scheduler_and_the_cli_overrides_it(t
                           "--realtime-priority", "100"], capture_output=True, text=True, cwd=ROOT, timeout=60)
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert "--realtime-priority = 100" in out.stderr and "1..99" in out.stderr
+
+
+@pytest.mark.skipif(not ThreadSchedStat().available, reason="no /proc/thread-self/schedstat (Linux only)")
+def test_the_thread_schedstat_splits_time_into_cpu_wait_and_switches():
+    ss = ThreadSchedStat()
+    a, t_a = ss.read(), time.thread_time_ns()
+    x = 0
+    for i in range(300_000):  # some CPU of our own
+        x += i
+    b, t_b = ss.read(), time.thread_time_ns()
+    time.sleep(0.002)  # blocking always takes the thread off its core: one switch at least
+    c = ss.read()
+    ss.close()
+    assert ss.read() is None
+    assert b[0] - a[0] >= 0.5 * (t_b - t_a) > 0  # the same scheduler clock as the thread's CPU time
+    assert b[1] >= a[1] and c[1] >= b[1]  # run delay never goes back
+    assert c[2] >= b[2] + 1

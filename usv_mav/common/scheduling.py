@@ -115,3 +115,35 @@ class GcPauses:
     def stats(self) -> dict:
         return {"collections": list(self.count), "longest_us": [round(n / 1e3, 1) for n in self.longest_ns],
                 "frozen_objects": gc.get_freeze_count()}
+
+
+class ThreadSchedStat:
+    """The calling thread's scheduler statistics (Linux ``/proc/thread-self/schedstat``): CPU time on the
+    kernel's scheduler clock, time spent runnable but waiting for a core (run_delay) and how many times it was
+    put on a core, all in ns / counts. Between two reads, a wall-clock stretch that neither the CPU time nor
+    the run delay explains, with no switch at all, is time the thread was on its core and not running: the
+    hypervisor's (steal) or an interrupt's. ``available`` is False where the file is missing; ``read`` then
+    returns None. One ``pread`` per read (about 5 us)."""
+
+    PATH = "/proc/thread-self/schedstat"
+
+    def __init__(self) -> None:
+        try:
+            self._fd = os.open(self.PATH, os.O_RDONLY)
+        except (OSError, AttributeError):
+            self._fd = None
+        self.available = self._fd is not None and self.read() is not None
+
+    def read(self) -> tuple[int, int, int] | None:
+        if self._fd is None:
+            return None
+        try:
+            cpu, wait, slices = os.pread(self._fd, 128, 0).split()[:3]
+            return int(cpu), int(wait), int(slices)
+        except (OSError, ValueError):
+            return None
+
+    def close(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None

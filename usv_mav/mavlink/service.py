@@ -24,6 +24,7 @@ from ..autopilot.core import WARNING_OR_WORSE, Autopilot
 from ..autopilot.modes import BY_NAME
 from ..autopilot.vetting import VET_REJECTS
 from ..common.errors import ConfigError
+from ..common.scheduling import ThreadSchedStat
 from ..common.units import rad_to_deg
 from ..autopilot import jit
 from ..guidance.geo import e7_to_rad
@@ -136,6 +137,13 @@ class Service:
         self.arrival_latency_ns = array("q")  # from the ATTITUDE's arrival in the socket to the command written
         self.cpu_latency_ns = array("q")  # the CPU time of this process within latency_ns: its own work
         self._cpu0_ns = 0
+        # Where the rest of latency_ns went (Linux): waiting for a core, and stretches on the core not running
+        self._schedstat = ThreadSchedStat()
+        self._ss0: tuple[int, int, int] | None = None
+        self.runqueue_wait_ns = array("q")  # within latency_ns, runnable but waiting for a core
+        self.switched = 0  # commands during which the loop was taken off its core at least once
+        self.unaccounted_ns = array("q")  # wall - CPU - wait of the commands never taken off their core
+        self.guest_latency_ns = array("q")  # latency_ns less that unaccounted time: what this machine's OS made it
         self._next_hb = 0.0
         self._trace = None
         self._trace_keys: list[str] | None = None
@@ -216,8 +224,10 @@ class Service:
             self.commanding = True
             self.commands += 1
             if len(self.latency_ns) < LATENCY_SAMPLES_MAX:
-                self.latency_ns.append(time.perf_counter_ns() - t0_ns)
+                wall = time.perf_counter_ns() - t0_ns
+                self.latency_ns.append(wall)
                 self.cpu_latency_ns.append(time.thread_time_ns() - self._cpu0_ns)
+                self._account_schedule(wall)
                 arrived = getattr(msg, "_arrival_ns", None)  # the kernel's arrival time of the datagram
                 if arrived is not None:
                     self.arrival_latency_ns.append(max(0, time.time_ns() - arrived))
@@ -239,6 +249,22 @@ class Service:
                 self.acks["other"] += 1
                 self.warn("ack", f"the vehicle answered DO_SET_SERVO with result {msg.result}")
 
+    def _account_schedule(self, wall_ns: int) -> None:
+        """Split a command's wall-clock latency into the CPU time, the wait for a core and, when the loop was never
+        taken off its core, what neither explains (docs/reliability.md)."""
+        ss1, ss0 = self._schedstat.read(), self._ss0
+        if ss1 is None or ss0 is None:
+            return
+        cpu, wait, slices = ss1[0] - ss0[0], ss1[1] - ss0[1], ss1[2] - ss0[2]
+        self.runqueue_wait_ns.append(wait)
+        lost = 0
+        if slices:
+            self.switched += 1
+        else:
+            lost = max(0, wall_ns - cpu - wait)
+            self.unaccounted_ns.append(lost)
+        self.guest_latency_ns.append(wall_ns - lost)
+
     def _trace_row(self, t_ms: int, rudder: float) -> None:
         sig = self.autopilot.last_signals
         if self._trace_keys is None:
@@ -259,6 +285,7 @@ class Service:
         except InterruptedError:
             ready = []
         t0 = time.perf_counter_ns()
+        self._ss0 = self._schedstat.read()
         self._cpu0_ns = time.thread_time_ns()  # the loop's own work from here, whatever else the machine runs
         budget = self.store.paramset("link").max_msgs_per_poll
         if self.vehicle.fd in ready:
@@ -355,6 +382,7 @@ class Service:
             self.poll_once(self._next_wakeup())
 
     def shutdown(self) -> None:
+        self._schedstat.close()
         try:  # what already arrived is still logged and counted
             for msg in self.vehicle.poll(self.store.paramset("link").max_msgs_per_poll):
                 if msg.get_type() == "COMMAND_ACK":
@@ -405,6 +433,12 @@ class Service:
                 "latency_us": latency_summary_us(self.latency_ns),
                 "arrival_latency_us": latency_summary_us(self.arrival_latency_ns),
                 "cpu_latency_us": latency_summary_us(self.cpu_latency_ns),
+                "latency_schedule": {"available": self._schedstat.available,
+                                     "runqueue_wait_us": latency_summary_us(self.runqueue_wait_ns),
+                                     "switched_commands": self.switched,
+                                     "unaccounted_unswitched_us": latency_summary_us(self.unaccounted_ns),
+                                     "unaccounted_over_1ms": sum(1 for v in self.unaccounted_ns if v > 1_000_000),
+                                     "latency_less_unaccounted_us": latency_summary_us(self.guest_latency_ns)},
                 "sent": dict(self.vehicle.sent), "received": dict(self.vehicle.received),
                 "bad_packets": self.vehicle.bad, "unknown_packets": self.vehicle.unknown,
                 "rejected_datagrams": self.vehicle.rejected, "warnings": dict(self.warn.counts),
