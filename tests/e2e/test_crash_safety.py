@@ -27,7 +27,9 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 from usv_mav.cli.autopilot import main as autopilot_main  # noqa: E402
 from usv_mav.mavlink.link import free_udp_port  # noqa: E402
 
-pytestmark = pytest.mark.serial  # SIGKILLs timed against acknowledgements in flight
+# Not serial: nothing here is timed. A kill lands wherever it lands and every moment must be safe; the one
+# count (more acknowledgements than kills) holds beside the other worker. Serial, it held the whole suite for
+# its 120 s.
 
 KILLS = 200
 STORM = ("VB_DOB_K2", "VB_RB_WIDTH", "PID_KP")
