@@ -81,7 +81,7 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     # all 20,000 senders made the latency 0.9 s at the p99). The wall-clock p99 (the issue asks 5 ms) is printed,
     # not asserted: alone on this VM 1.35-4.43 ms in 12 runs under SCHED_FIFO and 1.91-5.21 ms in 6 without it,
     # and even under SCHED_FIFO an ATTITUDE sometimes waits up to 13.8 ms: in the slowest commands the loop was
-    # never taken off its core and never waited for one, and the wall clock ran 2.4-10.4 ms ahead of its CPU
+    # never taken off its core and never waited for one, and the wall clock ran 1.5-10.4 ms ahead of its CPU
     # time: the hypervisor's steal time (latency_schedule in the stats, printed above; docs/reliability.md).
     # Asserted instead: the p99 without that time (2.88 and 1.88 ms in two runs on a busy host whose wall-clock
     # p99 was 8.69 and 4.23 ms). Issue 12 stays open on the wall-clock figure. Not serial: what is asserted
