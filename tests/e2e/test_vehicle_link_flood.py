@@ -79,7 +79,7 @@ def test_20000_junk_senders_at_the_vehicle_port_cost_the_rudder_nothing(tmp_path
     # daemon runs SCHED_FIFO 12 as the boat config asks (realtime_priority). Asserted: the median command
     # latency (wall-clock) and the p99 of the daemon's own CPU time of it under 5 ms (pymavlink's udpin answering
     # all 20,000 senders made the latency 0.9 s at the p99). The wall-clock p99 (the issue asks 5 ms) is printed,
-    # not asserted: alone on this VM 1.35-4.43 ms in 12 runs under SCHED_FIFO and 1.91-5.21 ms in 6 without it,
+    # not asserted: alone on this VM under 5 ms in 28 of 32 runs under SCHED_FIFO, 5.19-8.69 ms in 4 on a busy host,
     # and even under SCHED_FIFO an ATTITUDE sometimes waits up to 13.8 ms: in the slowest commands the loop was
     # never taken off its core and never waited for one, and the wall clock ran 1.5-10.4 ms ahead of its CPU
     # time: the hypervisor's steal time (latency_schedule in the stats, printed above; docs/reliability.md).
