@@ -10,6 +10,7 @@ float32 they travel as (issue 12: float32 against 6-decimal doubles matched abou
 value counted as allowed and a reverted one passed); a store that loses values is caught.
 """
 
+import gc
 import json
 import os
 import random
@@ -36,6 +37,10 @@ STORM = ("VB_DOB_K2", "VB_RB_WIDTH", "PID_KP")
 
 
 def _child(argv):
+    # The fork inherits this pytest worker's heap, which a real daemon process never has: frozen, the daemon's
+    # start-up collection (freeze_startup_heap) walks only its own objects, and does not copy every page of the
+    # worker's heap on write (0.20 -> 0.135 s a cycle, measured in a small process; more in a worker).
+    gc.freeze()
     devnull = os.open(os.devnull, os.O_RDWR)
     os.dup2(devnull, 0)
     os.dup2(devnull, 1)
