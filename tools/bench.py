@@ -34,31 +34,38 @@ Prints a table, then the same numbers as JSON (also written to --json FILE).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
+import socket
+import statistics
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+os.environ.setdefault("MAVLINK20", "1")  # pymavlink picks the wire protocol at import time
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+import bench_campaign  # noqa: E402
+import bench_core  # noqa: E402
+import usv_mav.cli.autopilot  # noqa: E402,F401  (the daemon's imports: the heap full_collection_ms measures)
+from sim_vehicle.scenario import load_scenario  # noqa: E402
+from usv_mav.autopilot.presets import load_preset  # noqa: E402
+from usv_mav.common.scheduling import freeze_startup_heap, realtime_scheduling  # noqa: E402
+from usv_mav.experiments.sitl import run_sitl  # noqa: E402
+from usv_mav.mavlink.link import free_udp_port  # noqa: E402
+from usv_mav.testing.flood import JunkFlood, wait_for_relayed_attitude  # noqa: E402
 
 TARGETS = {"lockstep_rtf_min": 100.0, "latency_p99_us_max": 2000.0, "flood_latency_p99_us_max": 5000.0}
 
 
 def flood_section(duration_s: float, flood_hz: float, preset_name: str = "vbac") -> dict:
     """Realtime SITL with and without a ground station flooding the GCS endpoint at ``flood_hz``."""
-    import socket
-    import threading
-
-    os.environ.setdefault("MAVLINK20", "1")
-    from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
-    from sim_vehicle.scenario import load_scenario
-    from usv_mav.autopilot.presets import load_preset
-    from usv_mav.mavlink.link import free_udp_port
-    from usv_mav.experiments.sitl import run_sitl
 
     scen = load_scenario("weak").with_overrides(duration_s=duration_s, control_rate_hz=50.0)
     preset = load_preset(preset_name, scen.name)
@@ -133,13 +140,6 @@ def junk_section(duration_s: float, senders: int, rate_hz: float, preset_name: s
                  realtime_priority: int = 0, hogs: int = 0) -> dict:
     """Realtime SITL with and without junk from ``senders`` distinct addresses at the vehicle port, the daemon at
     SCHED_FIFO ``realtime_priority`` (0: the ordinary scheduler), beside ``hogs`` CPU-bound processes."""
-    import threading
-
-    from sim_vehicle.scenario import load_scenario
-    from usv_mav.autopilot.presets import load_preset
-    from usv_mav.experiments.sitl import run_sitl
-    from usv_mav.mavlink.link import free_udp_port
-    from usv_mav.testing.flood import JunkFlood, wait_for_relayed_attitude
 
     scen = load_scenario("weak").with_overrides(duration_s=duration_s)
     preset = load_preset(preset_name, scen.name)
@@ -206,11 +206,6 @@ def steal_ticks() -> int:
 def full_collection_ms(repeats: int = 5) -> dict:
     """A full garbage collection with the daemon's modules loaded, before and after freeze_startup_heap (the
     daemon's start-up), median of ``repeats`` [ms]."""
-    import gc
-    import statistics
-
-    import usv_mav.cli.autopilot  # noqa: F401  (the daemon's imports: its heap at start, without its config)
-    from usv_mav.common.scheduling import freeze_startup_heap
 
     def timed() -> float:
         out = []
@@ -229,7 +224,6 @@ def full_collection_ms(repeats: int = 5) -> dict:
 
 def stalls_section(duration_s: float, realtime_priority: int) -> dict:
     """Gaps in a spinning thread at SCHED_FIFO ``realtime_priority`` (usv_mav.common.scheduling)."""
-    from usv_mav.common.scheduling import realtime_scheduling
 
     heap = full_collection_ms()
     sched = realtime_scheduling(realtime_priority) if realtime_priority else {"policy": "other", "refused": []}
@@ -284,9 +278,6 @@ def format_stalls(res: dict) -> str:
 
 
 def sitl_section(latency_s: float, presets: list[str]) -> dict:
-    from sim_vehicle.scenario import load_scenario
-    from usv_mav.autopilot.presets import load_preset
-    from usv_mav.experiments.sitl import run_sitl
 
     out: dict = {"lockstep": [], "realtime_latency": None, "targets": TARGETS,
                  "loadavg_before": [round(x, 2) for x in os.getloadavg()]}
@@ -352,13 +343,9 @@ def main(argv: list[str] | None = None) -> int:
     res: dict = {}
     tables = []
     if args.section in ("core", "all"):
-        import bench_core
-
         res["core"] = bench_core.run()
         tables.append(bench_core.format_table(res["core"]))
     if args.section in ("campaign", "all"):
-        import bench_campaign
-
         res["campaign"] = bench_campaign.run(args.repeats)
         tables.append(bench_campaign.format_table(res["campaign"]))
     if args.section in ("sitl", "all"):

@@ -53,8 +53,9 @@ def run_child(user: int | None = None, rtprio: int | None = None, memlock_infini
         else:  # a distribution's default for an ordinary user (root's CAP_IPC_LOCK ignores it)
             resource.setrlimit(resource.RLIMIT_MEMLOCK, (8 << 20, 8 << 20))
 
-    out = subprocess.run([sys.executable, "-c", CHILD] + ([str(user)] if user is not None else []), capture_output=True, text=True, cwd=ROOT, timeout=60,
-                         preexec_fn=limits, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    out = subprocess.run([sys.executable, "-c", CHILD] + ([str(user)] if user is not None else []),
+                         capture_output=True, text=True, cwd=ROOT, timeout=60, preexec_fn=limits,
+                         env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
 

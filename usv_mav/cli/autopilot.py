@@ -8,7 +8,7 @@ from pathlib import Path
 from ..autopilot.mission import save_items
 from ..common.cli import OneLineParser, run_main
 from ..common.fileio import check_writable, write_json, write_problem
-from ..common.scheduling import GcPauses, freeze_startup_heap, realtime_scheduling
+from ..common.scheduling import GcPauses, realtime_scheduling
 from ..common.units import rad_to_deg
 from ..mavlink.actuators import ACTUATORS
 from ..mavlink.config import DEFAULT_GCS_URL, load_service_config
@@ -91,12 +91,10 @@ def _main(argv: list[str] | None) -> int:
     if cfg.store.path is not None and (why := write_problem(cfg.store.path)) is not None:
         print(f"{PROG}: warning: params_file = {str(cfg.store.path)!r}: {why}: parameter changes from a ground "
               f"station take effect but are NOT saved (docs/ground-station.md)", file=sys.stderr, flush=True)
-    sched = {"policy": "other", "priority": 0, "memory_locked": False, "refused": []}
-    if cfg.realtime_priority:  # after the kernels compiled and the links opened, before the first datagram
-        sched = realtime_scheduling(cfg.realtime_priority)
-        for why in sched["refused"]:
-            print(f"{PROG}: warning: realtime_priority = {cfg.realtime_priority}: {why}; running without it "
-                  f"(docs/on-a-boat.md)", file=sys.stderr, flush=True)
+    sched = realtime_scheduling(cfg.realtime_priority)  # after the kernels compiled and the links opened
+    for why in sched["refused"]:
+        print(f"{PROG}: warning: realtime_priority = {cfg.realtime_priority}: {why}; running without it "
+              f"(docs/on-a-boat.md)", file=sys.stderr, flush=True)
     ap = service.autopilot
     print(f"{PROG}: {cfg.preset.name} ({cfg.preset.kind}), {ap.mode}{' armed' if ap.armed else ''}, target "
           f"{rad_to_deg(ap.target_course_rad):g} deg, rudder by {service.actuator.name} on servo "
@@ -105,8 +103,7 @@ def _main(argv: list[str] | None) -> int:
           f"{', SCHED_FIFO ' + str(sched['priority']) if sched['policy'] == 'fifo' else ''}"
           f"{', memory locked' if sched['memory_locked'] else ''}",
           file=sys.stderr, flush=True)
-    frozen = freeze_startup_heap()  # last thing before the loop: what start-up built is never scanned again
-    pauses = GcPauses()
+    pauses = GcPauses()  # last thing before the loop: what start-up built is never scanned again
     try:
         service.run()
     except KeyboardInterrupt:
@@ -114,8 +111,8 @@ def _main(argv: list[str] | None) -> int:
     finally:
         service.shutdown()
         if args.stats is not None:
-            write_json(args.stats, {**service.stats(), "scheduling": sched,
-                                    "gc": {**pauses.stats(), "frozen_at_start": frozen}})
+            write_json(args.stats, {**service.stats(), "scheduling": sched, "gc": pauses.stats()})
+        pauses.close()
     return 0
 
 

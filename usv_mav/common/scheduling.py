@@ -14,24 +14,27 @@ docs/reliability.md."""
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import gc
 import os
 import resource
 import sys
 import time
 
+from .libc import load_libc
+
 REALTIME_PRIORITY_MIN, REALTIME_PRIORITY_MAX = 1, 99  # SCHED_FIFO's range on Linux (sched_get_priority_max)
 MCL_CURRENT, MCL_FUTURE = 1, 2  # <sys/mman.h> on Linux
 
 
 def realtime_scheduling(priority: int) -> dict:
-    """This process under SCHED_FIFO at ``priority`` with its memory locked. Needs root, CAP_SYS_NICE or an
-    rtprio limit (``ulimit -r``, ``LimitRTPRIO=`` of systemd) for the priority, CAP_IPC_LOCK or an unlimited
-    memlock limit (``LimitMEMLOCK=infinity``) for the lock. Returns what was granted, ``{"policy": "fifo" |
-    "other", "priority": int, "memory_locked": bool, "refused": [reasons]}``: a refusal is reported, never
-    fatal, because the boat is better steered at an ordinary priority than not at all."""
+    """This process under SCHED_FIFO at ``priority`` with its memory locked; 0: nothing is changed. Needs root,
+    CAP_SYS_NICE or an rtprio limit (``ulimit -r``, ``LimitRTPRIO=`` of systemd) for the priority, CAP_IPC_LOCK
+    or an unlimited memlock limit (``LimitMEMLOCK=infinity``) for the lock. Returns what was granted,
+    ``{"policy": "fifo" | "other", "priority": int, "memory_locked": bool, "refused": [reasons]}``: a refusal is
+    reported, never fatal, because the boat is better steered at an ordinary priority than not at all."""
     out = {"policy": "other", "priority": 0, "memory_locked": False, "refused": []}
+    if not priority:
+        return out
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
         out["policy"], out["priority"] = "fifo", priority
@@ -57,10 +60,9 @@ def _lock_memory() -> str | None:
     soft, _ = resource.getrlimit(resource.RLIMIT_MEMLOCK)
     if soft != resource.RLIM_INFINITY and os.geteuid() != 0:
         return f"the memlock limit is {soft} bytes, not unlimited (LimitMEMLOCK=infinity in the systemd unit)"
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
-    except OSError as exc:
-        return f"no libc ({exc})"
+    libc = load_libc()
+    if libc is None:
+        return "no C library to call mlockall in"
     if libc.mlockall(MCL_CURRENT | MCL_FUTURE) != 0:
         return os.strerror(ctypes.get_errno())
     return None
@@ -91,10 +93,12 @@ def freeze_startup_heap() -> int:
 
 
 class GcPauses:
-    """Times every garbage collection from now on (``gc.callbacks``): how many per generation, and the longest,
-    for the daemon's stats. Costs two clock reads per collection."""
+    """Freezes the start-up heap (freeze_startup_heap), then times every garbage collection (``gc.callbacks``):
+    how many per generation, and the longest, for the daemon's stats. Costs two clock reads per collection.
+    ``close`` undoes both, so a caller that runs the daemon in-process (the tests do) gets its process back."""
 
     def __init__(self) -> None:
+        self.frozen_at_start = freeze_startup_heap()
         self.count = [0, 0, 0]
         self.longest_ns = [0, 0, 0]
         self._t0 = 0
@@ -111,10 +115,11 @@ class GcPauses:
     def close(self) -> None:
         if self._on_gc in gc.callbacks:
             gc.callbacks.remove(self._on_gc)
+            gc.unfreeze()
 
     def stats(self) -> dict:
         return {"collections": list(self.count), "longest_us": [round(n / 1e3, 1) for n in self.longest_ns],
-                "frozen_objects": gc.get_freeze_count()}
+                "frozen_objects": gc.get_freeze_count(), "frozen_at_start": self.frozen_at_start}
 
 
 class ThreadSchedStat:

@@ -135,7 +135,8 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
             except ItemRefused as exc:
                 raise ConfigError(f"{mpath}: {exc.text}") from None
     return ServiceConfig(url, preset, store, src, fallback, gurl, key, sstate, mpath, plan,
-                         _compiled_kernels(data, src, compiled_kernels), _realtime_priority(data, src, realtime_priority))
+                         _compiled_kernels(data, src, compiled_kernels),
+                         _realtime_priority(data, src, realtime_priority))
 
 
 def _realtime_priority(data: dict, src: str, given: int | None) -> int:
@@ -145,7 +146,8 @@ def _realtime_priority(data: dict, src: str, given: int | None) -> int:
                                                                           data.get("realtime_priority"))
     if v is None:
         return 0
-    if isinstance(v, bool) or not isinstance(v, int) or not (v == 0 or REALTIME_PRIORITY_MIN <= v <= REALTIME_PRIORITY_MAX):
+    in_range = isinstance(v, int) and (v == 0 or REALTIME_PRIORITY_MIN <= v <= REALTIME_PRIORITY_MAX)
+    if isinstance(v, bool) or not in_range:
         raise ConfigError(f"{what} = {v!r}: expected an integer SCHED_FIFO priority {REALTIME_PRIORITY_MIN}.."
                           f"{REALTIME_PRIORITY_MAX} (ArduPilot's main loop runs at 12), or 0 for the ordinary "
                           f"scheduler")

@@ -28,7 +28,6 @@ microseconds since 1970. It holds both directions: what this endpoint received a
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import errno
 import ipaddress
 import os
@@ -47,6 +46,7 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from ..common.errors import PortInUseError, UsageError, UsvError  # noqa: E402
+from ..common.libc import load_libc  # noqa: E402
 from ..common.netaddr import parse_url  # noqa: E402
 
 UDP_MAX = 65535
@@ -65,10 +65,9 @@ _UNSPEC_ADDR = struct.pack("@H14x", socket.AF_UNSPEC)
 
 
 def _libc_connect():
-    try:
-        libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
-        fn = libc.connect
-    except (OSError, AttributeError):
+    libc = load_libc()
+    fn = getattr(libc, "connect", None) if libc is not None else None
+    if fn is None:
         return None
     fn.argtypes = (ctypes.c_int, ctypes.c_char_p, ctypes.c_uint)
     fn.restype = ctypes.c_int
