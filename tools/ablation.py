@@ -48,8 +48,15 @@ PATH = [
     ("+ shunting filter A = b0 = 20", {"shunt_a": 20.0, "shunt_b0": 20.0}),
     ("+ RBF Gamma = 1", {"nn_gamma": 1.0}),
     ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {"k1": 11.2, "k2": 64.0}),
-    ("+ RBF adaptation off, Gamma = 0 (= vbac)", {"nn_gamma": 0.0}),
+    ("+ RBF adaptation off, Gamma = 0", {"nn_gamma": 0.0}),
+    ("+ Kalman filter's yaw rate and disturbance, q_d 2.5", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
+    ("+ its noises matched over 10 s", {"kf_adapt_tau_s": 10.0}),
+    ("+ duty governor at 5 deg/s (= vbac)", {"duty_target_deg_s": 5.0}),
 ]
+
+# The default before its noise-aware changes (docs/paper-fidelity.md sections 13-14): the studies of sections 7,
+# 8 and 13 start from it, as they did when they chose those changes.
+NOISE_AWARE_OFF = {"estimator": "none", "kf_adapt_tau_s": 0.0, "kf_d_walk_deg_s2": 1.24, "duty_target_deg_s": 0.0}
 
 # vbac with one change reverted to the paper's value.
 REVERT = [
@@ -60,7 +67,10 @@ REVERT = [
     ("vbac, shunting A = b0 = 1 (paper)", {"shunt_a": 1.0, "shunt_b0": 1.0}),
     ("vbac, RBF Gamma = 1e-4 (paper)", {"nn_gamma": 1e-4}),
     ("vbac, RBF Gamma = 1", {"nn_gamma": 1.0}),
-    ("vbac, observer k1 = 1, k2 = 30 (paper)", {"k1": 1.0, "k2": 30.0}),
+    ("vbac, observer k1 = 1, k2 = 30 (paper), no filter", {**NOISE_AWARE_OFF, "k1": 1.0, "k2": 30.0}),
+    ("vbac, no Kalman filter (the observer's d^)", NOISE_AWARE_OFF),
+    ("vbac, the filter's noises fixed as told", {"kf_adapt_tau_s": 0.0}),
+    ("vbac, no duty governor", {"duty_target_deg_s": 0.0}),
 ]
 
 # Readings of vbac-paper that we considered and rejected, and sensitivity of what the paper leaves open.
@@ -76,32 +86,34 @@ READINGS = [
 
 # The real-boat changes of vbac, cumulative from the old default (all off, the paper's observer k1 = 1, k2 = 30,
 # the RBF network adapting) to the new one; then two alternatives to the default.
-_OFF = {"servo_aware": False, "rb_layer_ratio": 0.0, "bumpless": False}
-_PAPER_DOB = {"k1": 1.0, "k2": 30.0, "nn_gamma": 1.0}
+_OFF = {**NOISE_AWARE_OFF, "servo_aware": False, "rb_layer_ratio": 0.0, "bumpless": False}
+_PAPER_DOB = {**NOISE_AWARE_OFF, "k1": 1.0, "k2": 30.0, "nn_gamma": 1.0}
 REAL_BOAT = [
     ("old default (no real-boat change)", {**_OFF, **_PAPER_DOB}),
     ("+ servo model for observer and adaptation, freeze while rate-limited", {**_OFF, "servo_aware": True,
                                                                                **_PAPER_DOB}),
     ("+ robust boundary layer at 0.3 x servo bandwidth", dict(_PAPER_DOB)),
     ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {"nn_gamma": 1.0}),
-    ("+ RBF adaptation off, Gamma = 0 (= vbac)", {}),
-    ("vbac + gains on the estimate", {"estimate_gains": True}),
-    ("vbac with the observer at 3 rad/s, zeta 0.7", {"dob_wn_rad_s": 3.0, "dob_zeta": 0.7}),
-    ("vbac + Kalman filter's yaw rate for the gains", {"estimator": "kalman"}),
-    ("vbac + Kalman filter's yaw rate and disturbance", {"estimator": "kalman_d"}),
+    ("+ RBF adaptation off, Gamma = 0", NOISE_AWARE_OFF),
+    ("+ Kalman filter's yaw rate and disturbance, q_d 2.5, its noises matched", {"duty_target_deg_s": 0.0}),
+    ("+ duty governor at 5 deg/s (= vbac)", {}),
+    ("(no filter) + gains on the estimate", {**NOISE_AWARE_OFF, "estimate_gains": True}),
+    ("(no filter) with the observer at 3 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 3.0, "dob_zeta": 0.7}),
 ]
 
 # The default's observer and RBF adaptation, chosen on the campaign's train set (never heldout): vbac variants
 # beside the tuned PID as the common peer (docs/paper-fidelity.md section 8).
 OBSERVER_TRAIN = [
     ("paper observer k1 = 1, k2 = 30, RBF Gamma = 1 (the old default)", dict(_PAPER_DOB)),
-    ("observer at 2 rad/s, zeta 0.7, RBF Gamma = 1", {"dob_wn_rad_s": 2.0, "dob_zeta": 0.7, "nn_gamma": 1.0}),
-    ("observer at 4 rad/s, zeta 0.7, RBF Gamma = 1", {"dob_wn_rad_s": 4.0, "dob_zeta": 0.7, "nn_gamma": 1.0}),
-    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 1", {"nn_gamma": 1.0}),
-    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 0.1", {"nn_gamma": 0.1}),
-    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 0 (= vbac)", {}),
-    ("observer at 4 rad/s, zeta 0.7, RBF Gamma = 0", {"dob_wn_rad_s": 4.0, "dob_zeta": 0.7}),
-    ("vbac + gains on the estimate", {"estimate_gains": True}),
+    ("observer at 2 rad/s, zeta 0.7, RBF Gamma = 1",
+     {**NOISE_AWARE_OFF, "dob_wn_rad_s": 2.0, "dob_zeta": 0.7, "nn_gamma": 1.0}),
+    ("observer at 4 rad/s, zeta 0.7, RBF Gamma = 1",
+     {**NOISE_AWARE_OFF, "dob_wn_rad_s": 4.0, "dob_zeta": 0.7, "nn_gamma": 1.0}),
+    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 1", {**NOISE_AWARE_OFF, "nn_gamma": 1.0}),
+    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 0.1", {**NOISE_AWARE_OFF, "nn_gamma": 0.1}),
+    ("observer at 8 rad/s, zeta 0.7, RBF Gamma = 0 (= vbac)", {**NOISE_AWARE_OFF}),
+    ("observer at 4 rad/s, zeta 0.7, RBF Gamma = 0", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 4.0, "dob_zeta": 0.7}),
+    ("vbac + gains on the estimate", {**NOISE_AWARE_OFF, "estimate_gains": True}),
 ]
 
 
@@ -132,18 +144,23 @@ def observer_campaign(n: int, jobs: int) -> str:
 # noise; the q_d rows are its knob (the first 50 train conditions chose them); the observer-bandwidth rows are
 # the default's own knob, for the trade of ITAE against rudder travel at equal travel.
 ESTIMATOR = [
-    ("vbac (no filter)", {}),
-    ("vbac + gains on the observer's x2^ (estimate_gains)", {"estimate_gains": True}),
-    ("vbac + KF yaw rate for the gains (estimator: kalman)", {"estimator": "kalman"}),
-    ("vbac + KF yaw rate and course (kalman, kf_course)", {"estimator": "kalman", "kf_course": True}),
-    ("vbac + KF yaw rate, KF d for u_dob (kalman_d)", {"estimator": "kalman_d"}),
-    ("kalman_d, q_d 2.5", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
-    ("kalman_d, q_d 4", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 4.0}),
-    ("kalman_d, q_d 6", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0}),
-    ("kalman_d, q_d 6, q_r 0.2", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0, "kf_rate_walk_deg_s": 0.2}),
-    ("no filter, observer at 4 rad/s, zeta 0.7", {"dob_wn_rad_s": 4.0, "dob_zeta": 0.7}),
-    ("no filter, observer at 6 rad/s, zeta 0.7", {"dob_wn_rad_s": 6.0, "dob_zeta": 0.7}),
-    ("no filter, observer at 10 rad/s, zeta 0.7", {"dob_wn_rad_s": 10.0, "dob_zeta": 0.7}),
+    ("vbac (no filter)", {**NOISE_AWARE_OFF}),
+    ("vbac + gains on the observer's x2^ (estimate_gains)", {**NOISE_AWARE_OFF, "estimate_gains": True}),
+    ("vbac + KF yaw rate for the gains (estimator: kalman)", {**NOISE_AWARE_OFF, "estimator": "kalman"}),
+    ("vbac + KF yaw rate and course (kalman, kf_course)",
+     {**NOISE_AWARE_OFF, "estimator": "kalman", "kf_course": True}),
+    ("vbac + KF yaw rate, KF d for u_dob (kalman_d)", {**NOISE_AWARE_OFF, "estimator": "kalman_d"}),
+    ("kalman_d, q_d 2.5", {**NOISE_AWARE_OFF, "estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
+    ("kalman_d, q_d 4", {**NOISE_AWARE_OFF, "estimator": "kalman_d", "kf_d_walk_deg_s2": 4.0}),
+    ("kalman_d, q_d 6", {**NOISE_AWARE_OFF, "estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0}),
+    ("kalman_d, q_d 6, q_r 0.2",
+     {**NOISE_AWARE_OFF, "estimator": "kalman_d", "kf_d_walk_deg_s2": 6.0, "kf_rate_walk_deg_s": 0.2}),
+    ("no filter, observer at 4 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 4.0, "dob_zeta": 0.7}),
+    ("no filter, observer at 6 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 6.0, "dob_zeta": 0.7}),
+    ("no filter, observer at 10 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 10.0, "dob_zeta": 0.7}),
+    ("kalman_d, q_d 2.5, its noises matched over 10 s", {"duty_target_deg_s": 0.0}),
+    ("kalman_d, q_d 2.5, noises matched, duty governor 5 deg/s (= vbac)", {}),
+    ("kalman_d, q_d 2.5, noises matched, duty governor 3 deg/s", {"duty_target_deg_s": 3.0}),
 ]
 
 _TRAIN = {}

@@ -5,6 +5,7 @@ behaviour off, settles on `realistic` and restarts bumplessly. Fixed seeds, simu
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -25,6 +26,7 @@ from usv_mav.experiments.sim import run_inprocess
 
 needs_numba = pytest.mark.skipif(not jit.available(), reason="numba is in the test extra; CI runs this")
 
+FIXED_NOISE = {"kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0}  # the filter with its noises as told
 R_COURSE = math.radians(0.1) ** 2      # rad^2, `realistic`'s heading noise per sample
 R_RATE = math.radians(0.3) ** 2        # rad^2/s^2, `realistic`'s yaw-rate noise per sample
 Q_RATE = math.radians(0.5) ** 2        # rad^2/s^3, vbac's default kf_rate_walk_deg_s squared
@@ -165,7 +167,7 @@ def test_compiled_filter_agrees_with_the_plain_one():
 def test_the_filter_updates_once_per_call_and_not_on_a_repeated_sample():
     sc = load_scenario("realistic")
     p = load_preset("vbac")
-    ctrl = p.cls(p.params.replace("<test>", estimator="kalman"), sc.controller_vehicle())
+    ctrl = p.cls(p.params.replace("<test>", estimator="kalman", **FIXED_NOISE), sc.controller_vehicle())
     ctrl.update(0.0, 0.0, 0.0, 0.1)
     kf0, us0, u0 = ctrl._kf, ctrl._servo, ctrl._held_rudder
     c = ctrl._c
@@ -178,18 +180,23 @@ def test_the_filter_updates_once_per_call_and_not_on_a_repeated_sample():
     assert ctrl._kf == want
     assert ctrl.last.signals["x2_kf_rad_s"] == want[1]
     assert ctrl.last.signals["e_course_rad"] == vbac.wrap_pi(0.001 - 0.1)  # the measured course, kf_course off
-    on = p.cls(p.params.replace("<test>", estimator="kalman", kf_course=True), sc.controller_vehicle())
+    on = p.cls(p.params.replace("<test>", estimator="kalman", kf_course=True, **FIXED_NOISE), sc.controller_vehicle())
     on.update(0.0, 0.0, 0.0, 0.1)
     on.update(0.02, 0.001, 0.01, 0.1)
     assert on.last.signals["e_course_rad"] == vbac.wrap_pi(want[0] - 0.1) != vbac.wrap_pi(0.001 - 0.1)  # its course
 
 
-def test_off_by_default_and_the_bundled_presets_do_not_use_it():
-    # docs/paper-fidelity.md section 13: on train no filter variant beats the default without more rudder travel
-    assert VBAC_PARAMS.defaults()["estimator"] == "none"
-    for name in ("vbac", "vbac-paper", "vbac-tuned"):
+def test_the_paper_s_table_default_is_off_and_the_product_default_is_on():
+    # the table's default is the paper's law (no filter); the product's `vbac` takes the filter's yaw rate and
+    # disturbance, its noises matched (docs/paper-fidelity.md section 13); the printed design and the presets
+    # tuned before it do not
+    assert VBAC_PARAMS.defaults()["estimator"] == "none" and VBAC_PARAMS.defaults()["kf_adapt_tau_s"] == 0.0
+    weak = load_scenario("weak").vehicle
+    p = load_preset("vbac")
+    assert p.params.edge["estimator"] == "kalman_d" and p.params.kf_adapt_tau_s > 0.0 and p.build(weak)._c.kal_d
+    for name in ("vbac-paper", "vbac-tuned"):
         p = load_preset(name)
-        assert p.params.edge["estimator"] == "none" and not p.build(load_scenario("weak").vehicle)._c.kal
+        assert p.params.edge["estimator"] == "none" and not p.build(weak)._c.kal
 
 
 def test_bad_estimator_values_are_one_line():
@@ -246,7 +253,7 @@ def test_vbac_with_the_filter_compiled_equals_plain_bit_for_bit():
     b = run_inprocess(sc, p, p.cls(params, sc.controller_vehicle()), compiled=True)
     assert [k for k in a.trace if not np.array_equal(a.trace[k], b.trace[k], equal_nan=True)] == []
     assert np.ptp(a.trace["sig_x2_kf_deg_s"]) > 1.0  # the filter ran
-    assert vbac.VbacController.SIGNALS[-3:] == ("x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
+    assert vbac.VbacController.SIGNALS[-7:-4] == ("x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
 
 
 def test_the_noise_defaults_are_the_realistic_scenarios():
@@ -262,7 +269,7 @@ def test_the_noise_defaults_are_the_realistic_scenarios():
 def test_switched_on_live_the_filter_starts_on_the_next_measurement():
     sc = load_scenario("realistic")
     p = load_preset("vbac")
-    ctrl = p.build(sc.controller_vehicle())
+    ctrl = p.cls(p.params.replace("<test>", estimator="none"), sc.controller_vehicle())
     for k in range(100):  # 2 s off: the filter's start state goes stale
         ctrl.update(0.02 * k, 0.001 * k, 0.05, 0.1)
     ctrl.set_params(p.params.replace("<test>", estimator="kalman"))
@@ -272,3 +279,64 @@ def test_switched_on_live_the_filter_starts_on_the_next_measurement():
     assert ctrl._kf[:3] == (0.2, 0.05, d_hat) and ctrl.state_is_sane()  # d from the observer's d^
     ctrl.update(2.02, 0.201, 0.05, 0.1)
     assert ctrl._kf[0] == pytest.approx(0.201, abs=1e-3) and ctrl.state_is_sane()
+
+
+def _with_plant(sc, **plant):
+    return dataclasses.replace(sc, plant=sc.plant.replace("<test>", **plant))
+
+
+@pytest.mark.parametrize("rate_noise_deg_s,course_noise_deg", [(0.05, 0.02), (0.3, 0.1), (0.6, 0.2)])
+def test_covariance_matching_finds_the_sensor_noise_it_was_not_told(rate_noise_deg_s, course_noise_deg):
+    # the default vbac is told 0.1 deg / 0.3 deg/s; the boat's sensors have 5x less, as much, or 2x more noise;
+    # after 60 s of the realistic run (wind, waves, a 20 ms delay, modelling error) the filter's estimates are
+    # within 30 % of the truth (or below it, where the truth is below what the model can tell): enough to weigh
+    # the sensors against the model the right way round
+    sc = _with_plant(load_scenario("realistic"), yaw_rate_noise_deg_s=rate_noise_deg_s,
+                     heading_noise_deg=course_noise_deg)
+    run = run_inprocess(sc, load_preset("vbac"))
+    late = run.trace["t_s"] >= 60.0
+    est_r = np.median(run.trace["sig_kf_rate_noise_deg_s"][late])
+    est_c = np.median(run.trace["sig_kf_course_noise_deg"][late])
+    print(f"\nrate noise {rate_noise_deg_s} -> {est_r:.3f} deg/s, course noise {course_noise_deg} -> {est_c:.3f} deg")
+    assert est_c == pytest.approx(course_noise_deg, rel=0.3)
+    if rate_noise_deg_s >= 0.3:
+        assert est_r == pytest.approx(rate_noise_deg_s, rel=0.3)
+    else:
+        # below the model's own one-step uncertainty of the yaw rate (q_r dt: 0.07 deg/s at 50 Hz) matching
+        # cannot tell the noise apart and says the floor: the filter then follows the sensor, which is right
+        assert est_r < 1.3 * rate_noise_deg_s
+
+
+def test_covariance_matching_is_not_blown_up_by_one_outlier():
+    # a 5 rad/s yaw-rate sample among 0.3 deg/s noise: clipped at 3 running sigmas, the estimate rises by less
+    # than 10 % and the next 2 s of ordinary samples bring it back
+    c, r = 2.0 * R_RATE, R_RATE
+    rng = np.random.default_rng(3)
+    w = 0.02 / 10.0
+    for _ in range(2000):
+        c, r = estimator.matched_noise(c, rng.normal(0.0, math.sqrt(R_RATE)), 0.0, w, estimator.R_FLOOR_RATE_RAD2_S2)
+    before = r
+    c, r = estimator.matched_noise(c, 5.0, 0.0, w, estimator.R_FLOOR_RATE_RAD2_S2)
+    assert r < 1.02 * before
+    assert before == pytest.approx(R_RATE, rel=0.15)
+    # unclipped, the one sample would have raised it by 5^2 w = 0.05 rad^2/s^2: 1,800 x R
+    assert 5.0 * 5.0 * w > 1000.0 * R_RATE
+    # and a floor: a noiseless sensor gives the floor, not zero
+    c, r = R_RATE, R_RATE
+    for _ in range(20000):
+        c, r = estimator.matched_noise(c, 0.0, 0.0, w, estimator.R_FLOOR_RATE_RAD2_S2)
+    assert r == estimator.R_FLOOR_RATE_RAD2_S2 > 0.0
+
+
+def test_on_the_paper_s_exact_sensors_the_matched_filter_is_fast():
+    # weak has exact sensors: told 0.1 deg / 0.3 deg/s, the filter with fixed noises lags (ITAE 159, 0.39x the
+    # printed design); with its noises matched it finds them near its floor and follows (62: 0.15x); the issue
+    # asks for at most 0.5x vbac-paper there
+    sc = load_scenario("weak")
+    p = load_preset("vbac")
+    paper = run_inprocess(sc, load_preset("vbac-paper")).summary["itae_deg_s2"]
+    matched = run_inprocess(sc, p).summary["itae_deg_s2"]
+    fixed = run_inprocess(sc, p, p.cls(p.params.replace("<test>", kf_adapt_tau_s=0.0),
+                                       sc.controller_vehicle())).summary["itae_deg_s2"]
+    print(f"\nweak: vbac-paper {paper:.1f}, filter with fixed noises {fixed:.1f}, matched {matched:.1f}")
+    assert matched <= 0.5 * paper and matched < 0.5 * fixed

@@ -77,10 +77,11 @@ def test_every_tuned_preset_got_the_same_budget_starts_and_seed_per_scenario():
 def test_tuned_entries_only_move_declared_tunables():
     for name in TUNED:
         preset = load_preset(name)
-        keys = {t.key for t in CONTROLLERS.get(preset.kind).TUNABLES}
+        tunables = CONTROLLERS.get(preset.kind).tunables(preset.params)
+        keys = {t.key for t in tunables}
         for scen, entry in preset.per_scenario.items():
             assert set(entry) <= keys, (name, scen)
-            for t in CONTROLLERS.get(preset.kind).TUNABLES:
+            for t in tunables:
                 if t.key in entry:
                     assert t.lo <= entry[t.key] <= t.hi, (name, scen, t.key)
 
@@ -99,3 +100,17 @@ def test_writing_a_preset_merges_scenarios_and_records_the_search(tmp_path):
     loaded = load_preset(str(out), "strong-realistic")
     for k, v in r2.best_params.items():
         assert loaded.params.edge[k] == pytest.approx(v, rel=1e-5)
+
+
+def test_vbac_tunes_what_reaches_its_rudder_and_as_many_as_before_plus_the_governor():
+    cls = CONTROLLERS.get("vbac")
+    paper = load_preset("vbac-paper").params
+    keys = [t.key for t in cls.tunables(paper)]
+    assert "k1" in keys and "k2" in keys and "kf_d_walk_deg_s2" not in keys
+    boat = load_preset("vbac").params  # the filter's disturbance in the law, the duty governor on
+    boat_keys = [t.key for t in cls.tunables(boat)]
+    assert "k1" not in boat_keys and "kf_d_walk_deg_s2" in boat_keys and "kf_rate_walk_deg_s" in boat_keys
+    assert boat_keys[-1] == "duty_target_deg_s" and len(boat_keys) == len(keys) + 1
+    # the default's own values lie inside the bounds, so the tuner's trial 0 is the preset itself
+    for t in cls.tunables(boat):
+        assert t.lo <= boat.edge[t.key] <= t.hi, t.key

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from sim_vehicle.env import PLANT_PARAMS, CourseEnv
@@ -148,10 +149,12 @@ def test_vbac_told_an_ideal_servo_limit_cycles_and_told_the_identified_one_settl
     """docs/paper-fidelity.md section 9: tools/hulls.py's calm 10 deg change on lanxin. Told the identified
     model without its steering gear (VEH_RUD_RATE = VEH_RUD_LAG = 0, as the identified vehicle was built
     before), vbac's robust boundary layer collapses to rb_width (a near-relay) and the rudder runs at the
-    20 deg/s rate limit through the tail; told the identified steering gear it settles."""
+    20 deg/s rate limit through the tail (the duty governor slows it to about its 5 deg/s, but it still cycles);
+    told the identified steering gear it settles."""
     untold = _hull_step("lanxin", 10.0, _LANXIN_IDENTIFIED)
-    assert untold["limit_cycle"] and untold["rudder_tv_deg"] > 1000.0
     told = _hull_step("lanxin", 10.0, {**_LANXIN_IDENTIFIED, **_LANXIN_GEAR})
+    print(f"\nrudder travel: untold {untold['rudder_tv_deg']:.0f} deg, told {told['rudder_tv_deg']:.0f} deg")
+    assert untold["limit_cycle"] and untold["rudder_tv_deg"] > 5.0 * told["rudder_tv_deg"]
     assert told["passed"] and told["rudder_tv_deg"] < 100.0
 
 
@@ -175,3 +178,39 @@ def test_vbac_settles_on_the_otter_at_45_deg_linearized_about_the_nominal_trajec
     assert judged["auto"]["passed"] and judged["auto"]["overshoot_share"] < 0.02
     assert judged["auto"]["rudder_tv_deg"] < 300.0
     assert judged["measured"]["limit_cycle"] and judged["measured"]["overshoot_share"] > 0.5
+
+
+def test_duty_governor_step_averages_the_rudder_speed_and_holds_its_scale_in_bounds():
+    from usv_mav.control.vbac import duty_governor_step
+
+    h, tau, target, ln_min = 0.001, 20.0, math.radians(5.0), math.log(0.05)
+    duty, ln_s = 0.0, 0.0
+    for _ in range(int(20.0 / h)):  # 20 s of 10 deg/s: the average gets 1 - 1/e of the way, the scale falls
+        duty, ln_s = duty_governor_step(duty, ln_s, math.radians(10.0) * h, h, target, tau, ln_min)
+    assert math.degrees(duty) == pytest.approx(10.0 * (1.0 - math.exp(-1.0)), rel=1e-3)
+    assert ln_min < ln_s < 0.0
+    for _ in range(int(200.0 / h)):  # held there: the scale stops at its floor, never below
+        duty, ln_s = duty_governor_step(duty, ln_s, math.radians(10.0) * h, h, target, tau, ln_min)
+    assert ln_s == ln_min
+    for _ in range(int(200.0 / h)):  # a still rudder: the scale comes back to 1 and stays there
+        duty, ln_s = duty_governor_step(duty, ln_s, 0.0, h, target, tau, ln_min)
+    assert ln_s == 0.0 and math.degrees(duty) < 0.01
+
+
+def test_the_duty_governor_holds_the_rudder_to_its_target_in_a_heavy_sea():
+    """strong-realistic's sea: without the governor the default's rudder moves 6.5 deg/s on average over the last
+    60 s; asked for 3 deg/s it moves within 15 % of that, and with the governor off nothing else changes."""
+    sc = load_scenario("strong-realistic")
+    p = load_preset("vbac")
+
+    def late_speed(**over):
+        run = run_inprocess(sc, p, p.cls(p.params.replace("<test>", **over), sc.controller_vehicle()))
+        t, ru = run.trace["t_s"], run.trace["rudder_deg"]
+        late = t >= 40.0
+        return float(np.abs(np.diff(ru[late])).sum() / (t[late][-1] - t[late][0])), run
+
+    free, off = late_speed(duty_target_deg_s=0.0)
+    held, _ = late_speed(duty_target_deg_s=3.0)
+    print(f"\nlate rudder speed: governor off {free:.2f} deg/s, target 3: {held:.2f} deg/s")
+    assert free > 6.0 and held == pytest.approx(3.0, rel=0.15)
+    assert np.all(off.trace["sig_duty_scale"] == 1.0) and np.all(off.trace["sig_duty_deg_s"] == 0.0)

@@ -5,6 +5,8 @@ wrapping at 2^32 is neither."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 
 import numpy as np
@@ -77,18 +79,26 @@ def test_the_bounds_come_from_the_hull():
     assert 10.0 < rad_to_deg(r) < 25.0 and rad_to_deg(BOUNDS.rate_rad_s) < 60.0
 
 
-@pytest.mark.parametrize("name,gains", CONTROLLERS)
-def test_the_issue_s_yaw_rate_spike_no_longer_takes_the_rudder(name, gains):
+# vbac as it was when the issue was filed: the raw yaw rate in its gains and observer, no Kalman filter
+FILTERLESS = {"estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0}
+
+
+@pytest.mark.parametrize("name,gains,over", [("vbac", None, FILTERLESS), ("vbac", None, None),
+                                             ("vbac-tuned", "realistic", None)])
+def test_the_issue_s_yaw_rate_spike_no_longer_takes_the_rudder(name, gains, over):
     """One ATTITUDE with yawspeed 5 rad/s (below FS_RATE_MAX) at 30 s, the boat on course: without the vetting
     the rudder goes hard over and the course is lost (the issue: 3.4 s of full rudder, 4.5 deg); with it the
-    sample is dropped and counted and the rudder does not notice."""
+    sample is dropped and counted and the rudder does not notice. The default vbac's Kalman filter does not save
+    it: on weak's exact sensors its covariance matching finds almost no noise, so it believes the spike."""
     steps, k_spike = 2000, 1500
 
     def spike(k, t, course, rate):
         return (course, 5.0) if k == k_spike else (course, rate)
 
     preset = load_preset(name, gains)
-    r0, c0 = clean(name, gains, steps)
+    if over:
+        preset = dataclasses.replace(preset, params=preset.params.replace("<test>", **over))
+    r0, c0, _ = closed_loop(preset, steps)
     r_off, c_off, _ = closed_loop(preset, steps, spike, vetting=False)
     r_on, c_on, ap = closed_loop(preset, steps, spike)
     after = slice(k_spike, steps)
@@ -218,7 +228,8 @@ def test_rudder_chatter_is_reported_and_clean_runs_are_not():
     cycle of docs/paper-fidelity.md section 7) is reported as chattering; the course step and the strong disturbance of the paper are not, nor is the tuned
     cascade on the realistic boat (its commands jitter with the sensor noise, inside the play)."""
     ap, texts = _chatter_run("realistic", "vbac", None, 60.0,
-                             over={"servo_aware": False, "rb_layer_ratio": 0.0, "bumpless": False})
+                             over={"servo_aware": False, "rb_layer_ratio": 0.0, "bumpless": False,
+                                   "estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0})
     print(f"\nrealistic + vbac: {texts[:1]}; fastest: {rad_to_deg(ap.chatter.max_rate_rad_s):.1f} deg/s")
     assert ap.chatter.episodes >= 1 and len(texts) == ap.chatter.episodes
     assert rad_to_deg(ap.chatter.max_rate_rad_s) > 50.0 and "deg/s (FS_CHAT_RATE 8)" in texts[0]

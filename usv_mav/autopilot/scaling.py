@@ -37,9 +37,9 @@ from ..common.units import deg_to_rad
 PSI_REF_RAD = deg_to_rad(10.0)  # the paper's course step (Section 5)
 
 # (rudder exponent p, time exponent s, per-u_M exponent n) of each scaled parameter, by controller kind.
-RATE, RATE2, TIME = (0, -1, 0), (0, -2, 0), (0, 1, 0)
+RATE, RATE2, TIME = (0, -1, 0), (0, -2, 0), (0, 1, 0)  # (a walk's time exponent is a half-integer)
 NUMERIC = ("dt_internal_s", "max_gap_s")  # scaled with tau but held in the declared range
-DIMENSIONS: dict[str, dict[str, tuple[int, int, int]]] = {
+DIMENSIONS: dict[str, dict[str, tuple[float, float, float]]] = {
     "pid": {"kp": (1, 0, 0), "ki": (1, -1, 0), "kd": (1, 1, 0), "dt_internal_s": TIME, "max_gap_s": TIME},
     "cascade": {"ang_p": RATE, "rat_max_deg_s": RATE, "acc_max_deg_s2": RATE2, "rat_ff": (1, 1, 1),
                 "rat_p": (1, 1, 1), "rat_i": (1, 0, 1), "rat_d": (1, 2, 1), "rat_fltt_hz": RATE,
@@ -51,6 +51,9 @@ DIMENSIONS: dict[str, dict[str, tuple[int, int, int]]] = {
     "vbac": {"wn_max_rad_s": RATE, "wn_min_rad_s": RATE, "ref_wf_rad_s": RATE, "k1": RATE, "k2": RATE2,
              "nn_gamma": RATE, "nn_span_deg_s": RATE, "nn_width_deg_s": RATE, "rb_gamma": RATE,
              "shunt_a": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": RATE,
+             # the Kalman filter's random walks: a yaw rate's and a yaw acceleration's change per sqrt(s)
+             "kf_rate_walk_deg_s": (0, -1.5, 0), "kf_d_walk_deg_s2": (0, -2.5, 0),
+             "kf_adapt_tau_s": TIME, "duty_target_deg_s": RATE, "duty_tau_s": TIME,
              "dt_internal_s": TIME, "max_gap_s": TIME},
 }
 RELATIVE = "relative"

@@ -62,6 +62,12 @@ class Controller:
     TUNABLES: ClassVar[tuple[Tunable, ...]] = ()
     KIND: ClassVar[str] = ""
 
+    @classmethod
+    def tunables(cls, params: ParamSet) -> tuple[Tunable, ...]:
+        """What the tuner may move for these values: ``TUNABLES``, unless a kind says that some of them do not
+        reach the rudder with these values (a structural choice) and others take their place."""
+        return cls.TUNABLES
+
     def __init__(self, params: ParamSet, vehicle: ParamSet) -> None:
         if params.table is not self.TABLE:
             raise TypeError(f"{type(self).__name__} needs {self.TABLE.name} parameters, got {params.table.name}")

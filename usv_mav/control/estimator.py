@@ -36,6 +36,12 @@ SERIES_BELOW = 1e-5
 # Standard deviation of the disturbance at a start [rad/s^2]: 5 deg/s^2, above the bundled scenarios' wind,
 # waves and modelling error (realistic: RMS about 1.8 deg/s^2), so the first updates learn it quickly.
 D0_SIGMA_RAD_S2 = math.radians(5.0)
+# The smallest noise variances the covariance matching may estimate (0.002 deg, 0.005 deg/s RMS): below the
+# float32 resolution of a MAVLink ATTITUDE angle near pi (about 1.4e-5 deg) by far, above nothing.
+R_FLOOR_COURSE_RAD2 = math.radians(0.002) ** 2
+R_FLOOR_RATE_RAD2_S2 = math.radians(0.005) ** 2
+# Innovations beyond this many of their running RMS count as this many in the covariance matching.
+OUTLIER_SIGMAS = 3.0
 # A filter not started (no covariance): the controller starts it on the next measurement.
 UNSET = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
@@ -185,6 +191,30 @@ def step(kf: tuple, us_rad: float, command_rad: float, n: int, h_s: float, aware
     kf = predict(kf, us_rad, command_rad, n, h_s, aware, lag_a, rate_step_rad, K_per_s, T_s, alpha_s2_rad2,
                  q_r_rad2_s3, q_d_rad2_s5)
     return update(kf, course_rad, yaw_rate_rad_s, r_course_rad2, r_rate_rad2_s2)
+
+
+def innovations(kf: tuple, course_rad: float, yaw_rate_rad_s: float) -> tuple[float, float]:
+    """(nu_psi, nu_r) = (wrap_pi(psi_m - psi-), r_m - r-), the innovations :func:`update` corrects by."""
+    return wrap_pi(course_rad - kf[0]), yaw_rate_rad_s - kf[1]
+
+
+def matched_noise(c_nu: float, nu: float, p_pred: float, weight: float, floor: float) -> tuple[float, float]:
+    """Covariance matching of one measurement channel: (the innovation's running variance, the noise variance
+    R^ it implies).
+
+    With H = I on the channel the innovation's variance is P- + R (Simon 2006, sec. 10.2; Mehra 1972, IEEE
+    Trans. Automatic Control 17(5), Approaches to adaptive filtering, the covariance-matching method), so
+    R^ = C_nu - P-, with C_nu the exponential average of nu^2 (weight per sample, Myers and Tapley 1976, IEEE
+    Trans. Automatic Control 21(4), Adaptive sequential estimation with unknown noise statistics), held at or
+    above ``floor``: a filter told the sensors are exact would divide by nothing. nu^2 is clipped at
+    OUTLIER_SIGMAS^2 times C_nu, so a single outlier cannot blow R^ up (a Huber-type bound; the vetting of
+    usv_mav.autopilot.vetting drops the gross ones before the filter), while a real rise of the noise still
+    raises C_nu geometrically, by up to that factor times the weight per sample."""
+    nu2 = nu * nu
+    cap = OUTLIER_SIGMAS * OUTLIER_SIGMAS * c_nu
+    c_nu += weight * ((nu2 if nu2 < cap else cap) - c_nu)
+    r = c_nu - p_pred
+    return c_nu, (r if r > floor else floor)
 
 
 def resume(kf: tuple, yaw_rate_rad_s: float, d_rad_s2: float) -> tuple:

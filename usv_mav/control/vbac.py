@@ -118,6 +118,19 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("bumpless", "VB_BUMPLESS", False, kind="bool",
           doc="A restart (a gap, a mode change, fresh data after a failsafe) starts from the rudder the boat "
               "has (v, beta and the servo model there, d^ balancing it) instead of from zero."),
+    Param("kf_adapt_tau_s", "VB_KF_ADAPT", 0.0, 0.0, 1e5, "s",
+          "The filter estimates its two measurement noises from its innovations (covariance matching) over about "
+          "this long, starting from kf_course_noise_deg and kf_rate_noise_deg_s; 0 = fixed as given (not in the "
+          "paper; docs/paper-fidelity.md section 13)."),
+    deg("duty_target_deg_s", "VB_DUTY", 0.0, 0.0, 100.0, "deg/s",
+        "Rudder duty governor: the mean rudder speed (travel per second, averaged over duty_tau_s) the "
+        "controller holds itself to by slowing its command filter (the shunting filter's rate) when the sea or "
+        "the sensor noise would make it work harder; 0 = off, the paper's fixed filter (not in the paper; "
+        "docs/paper-fidelity.md section 14)."),
+    Param("duty_tau_s", "VB_DUTY_TAU", 20.0, 0.1, 1e5, "s",
+          "Averaging time of the duty governor's rudder speed, and the time its filter scale takes to adapt."),
+    Param("duty_min_scale", "VB_DUTY_MIN", 0.05, 0.001, 1.0, "-",
+          "The slowest the duty governor makes the command filter: this share of shunt_a."),
     Param("dt_internal_s", "VB_DT_INT", 0.001, 1e-5, 0.001, "s", "Fixed internal integration step (<= 1 ms)."),
     Param("max_gap_s", "VB_MAX_GAP", 1.0, 0.001, 60.0, "s",
           "Calls further apart than this restart the controller."),
@@ -131,7 +144,8 @@ class VbacController(Controller):
     TABLE = VBAC_PARAMS
     SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
                "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
-               "wn_rad_per_s", "omega_hat", "theta2", "servo_rad", "x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
+               "wn_rad_per_s", "omega_hat", "theta2", "servo_rad", "x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2",
+               "duty_rad_s", "duty_scale", "kf_course_noise_rad", "kf_rate_noise_rad_s")
     # Search bounds for the tuner. On a real servo (rate limit, lag) the observer's damping matters most:
     # k1 = 1, k2 = 30 is a DOB with zeta = k1 / (2 sqrt k2) = 0.09 that limit-cycles with a 20 deg/s rudder,
     # so k1 and k2 span both well- and lightly-damped observers; rb_gamma lets the tuner weaken the robust
@@ -146,6 +160,21 @@ class VbacController(Controller):
         Tunable("shunt_a", 1.0, 1000.0),
         Tunable("rb_layer_ratio", 0.01, 3.0),
     )
+    # With the Kalman filter's disturbance in the law (estimator kalman_d) the observer's k1 and k2 no longer
+    # reach the rudder (d^ is only a signal); the filter's two process noises, which set how fast its yaw rate
+    # and disturbance follow the measurements, take their place: the same number of tunables.
+    TUNABLES_KALMAN_D = tuple(t for t in TUNABLES if t.key not in ("k1", "k2")) + (
+        Tunable("kf_d_walk_deg_s2", 0.1, 20.0),
+        Tunable("kf_rate_walk_deg_s", 0.02, 5.0),
+    )
+
+    # With the duty governor on, its target is a gain like the others.
+    TUNABLE_DUTY = Tunable("duty_target_deg_s", 0.5, 20.0)
+
+    @classmethod
+    def tunables(cls, params) -> tuple[Tunable, ...]:
+        base = cls.TUNABLES_KALMAN_D if params.estimator == "kalman_d" else cls.TUNABLES
+        return base + (cls.TUNABLE_DUTY,) if params.duty_target_rad_s > 0.0 else base
 
     def _params_changed(self) -> None:
         p = self.p
@@ -168,11 +197,13 @@ class VbacController(Controller):
     # The laws live in the module-level kernels below (plain Python here; compiled by usv_mav.experiments.fastsim).
     def _state(self) -> tuple:
         return (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
-                self._eps, self._held_rudder, self._sigt, self._servo, self._kf)
+                self._eps, self._held_rudder, self._sigt, self._servo, self._kf, self._duty, self._lng,
+                self._cnu)
 
     def _set_state(self, s: tuple) -> None:
         (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
-         self._eps, self._held_rudder, self._sigt, self._servo, self._kf) = s
+         self._eps, self._held_rudder, self._sigt, self._servo, self._kf, self._duty, self._lng,
+         self._cnu) = s
         self._sig = dict(zip(self.SIGNALS, self._sigt))
 
     def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
@@ -247,6 +278,10 @@ class VbacConst(NamedTuple):
     kf_qd: float
     kf_rc: float
     kf_rr: float
+    duty: float
+    duty_tau: float
+    ln_duty_min: float
+    kf_adapt: float
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -262,7 +297,8 @@ def make_const(p, vehicle) -> VbacConst:
         linearize_nominal(p.linearize_about, vehicle), bool(p.rb_layer_rate),
         p.estimator != "none", p.estimator == "kalman_d", bool(p.kf_course),
         estimator.noise_psd(p.kf_rate_walk_rad_s), estimator.noise_psd(p.kf_d_walk_rad_s2),
-        p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s)
+        p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s,
+        p.duty_target_rad_s, p.duty_tau_s, math.log(p.duty_min_scale), p.kf_adapt_tau_s)
 
 
 def linearize_nominal(mode: str, vehicle) -> bool:
@@ -281,12 +317,34 @@ def dob_gains(p) -> tuple[float, float]:
     return p.k1, p.k2
 
 
+def duty_governor_step(duty_rad_s: float, ln_scale: float, travel_rad: float, h_s: float, target_rad_s: float,
+                       tau_s: float, ln_min: float) -> tuple[float, float]:
+    """One step h of the rudder duty governor (not in the paper; docs/paper-fidelity.md section 14).
+
+    duty' = (|u_s'| - duty) / tau: the rudder's mean speed over the last tau (an exponential average of the
+    servo model's travel), and (ln s)' = (1 - duty / target) / tau, held within [ln s_min, 0]: the command
+    filter's rate is s times shunt_a, so it slows while the rudder works harder than the target and comes back
+    to the design's when it does not. An integral law on the log of the scale, as the "automatic sea state"
+    settings of commercial autopilots adapt their rudder response to the rudder activity the sea causes
+    (Fossen 2011, Handbook of Marine Craft Hydrodynamics and Motion Control, sec. 13.1.3, on wave filtering
+    and rudder activity; van Amerongen 1984, Adaptive steering of ships, Automatica 20(1), its rudder-activity
+    criterion)."""
+    duty_rad_s += (travel_rad - h_s * duty_rad_s) / tau_s
+    ln_scale += h_s * (1.0 - duty_rad_s / target_rad_s) / tau_s
+    if ln_scale > 0.0:
+        ln_scale = 0.0
+    elif ln_scale < ln_min:
+        ln_scale = ln_min
+    return duty_rad_s, ln_scale
+
+
 def kernel_start(c, x1: float, x2: float, tgt: float) -> tuple:
     """Initial state (reference filters on the measurement, estimates zero, the Kalman filter on the
     measurement), signals filled."""
-    sig = (0.0,) * 22
+    sig = (0.0,) * 26
     kf = estimator.start(x1, x2, 0.0, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
-    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0, kf)
+    cnu = (2.0 * c.kf_rc, 2.0 * c.kf_rr, c.kf_rc, c.kf_rr)  # innovation variances P- + R, R^ as told
+    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0, kf, 0.0, 0.0, cnu)
     return kernel_advance(c, s, 1, 0.0, x1, x2, tgt)
 
 
@@ -298,7 +356,8 @@ def kernel_resume(c, s: tuple, u0: float, x2: float) -> tuple:
     u = lim if u0 > lim else (-lim if u0 < -lim else u0)
     v = c.u_max * math.atanh(u / c.u_max)
     dh = observer.resume_disturbance(x2, u, c.K, c.T, c.al)
-    return (s[0], s[1], s[2], s[3], dh, s[5], s[6], u, v, s[9], u, s[11], u, estimator.resume(s[13], x2, dh))
+    return (s[0], s[1], s[2], s[3], dh, s[5], s[6], u, v, s[9], u, s[11], u, estimator.resume(s[13], x2, dh),
+            s[14], s[15], s[16])
 
 
 def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
@@ -306,19 +365,32 @@ def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
     rudder = saturation.g_tanh(s[8], c.u_max)
     if not math.isfinite(rudder):
         rudder = 0.0
-    return rudder, (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], rudder, s[11], s[12], s[13]), s[11]
+    return rudder, (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], rudder, s[11], s[12], s[13], s[14],
+                    s[15], s[16]), s[11]
 
 
 def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: float) -> tuple:
     """n internal steps of h with the measurement (x1, x2) held; returns the new state."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf = s
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu = s
     K, T, al = c.K, c.T, c.al
     u_max = c.u_max
     aware, est, kal = c.aware, c.est, c.kal
     lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
     x1c = x1  # the course the errors are built on
-    if kal and kf[3] > 0.0:  # the Kalman filter: predict over the interval with the servo model, one update
-        kf = estimator.step(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, c.kf_qd, x1, x2,
+    governed = c.duty > 0.0
+    sh_scale = math.exp(lng) if governed else 1.0  # the duty governor's scale (1: off, or not working)
+    q_d = c.kf_qd * (sh_scale * sh_scale)  # the governor slows the disturbance estimate with the command filter
+    if kal and kf[3] > 0.0 and c.kf_adapt > 0.0 and n > 0 and h > 0.0:  # the filter, its noises matched
+        kf = estimator.predict(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d)
+        nu1, nu2 = estimator.innovations(kf, x1, x2)
+        wt = n * h / c.kf_adapt
+        wt = wt if wt < 1.0 else 1.0
+        c1, rc = estimator.matched_noise(cnu[0], nu1, kf[3], wt, estimator.R_FLOOR_COURSE_RAD2)
+        c2, rr = estimator.matched_noise(cnu[1], nu2, kf[6], wt, estimator.R_FLOOR_RATE_RAD2_S2)
+        cnu = (c1, c2, rc, rr)
+        kf = estimator.update(kf, x1, x2, rc, rr)
+    elif kal and kf[3] > 0.0:  # the Kalman filter: predict over the interval with the servo model, one update
+        kf = estimator.step(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d, x1, x2,
                             c.kf_rc, c.kf_rr)
     elif kal:  # switched on live (estimator.UNSET): start on this measurement, d at the observer's
         kf = estimator.start(x1, x2, dh, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
@@ -345,7 +417,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     g4 = T / K
     wf = c.wf
     su = c.su
-    sh_a, sh_b0 = c.sh_a, c.sh_b0
+    sh_a, sh_b0 = c.sh_a * sh_scale, c.sh_b0 * sh_scale
     cc, k_ue, lam_eps = c.c, c.k_ue, c.lam_eps
     freeze = c.freeze
     lin_nominal = c.lin_nominal
@@ -356,7 +428,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     if c.layer_rate:  # the time the robust term's full swing takes at the servo's rate limit
         swing = g5 * abs(om)
         tau_servo = robust.servo_time_constant(c.lag, c.rate_max, swing if swing < u_max else u_max)
-    rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, tau_servo, c.layer_ratio)
+    rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, tau_servo, c.layer_ratio) / sh_scale
     limited = False
     printed_ref = c.printed_ref
     decay = 1.0 - h * gam * kap
@@ -393,10 +465,13 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
         e2 = gv - beta
         vs = saturation.g_slope(vv, u_max)
         w_bar = saturation.aux_w_bar(e2, vv, vs, beta_dot, k_ue, cc)
+        us_before = us
         if aware:  # the servo model: the rudder the boat has, and whether the servo is on its rate limit
             us, limited = servo.servo_step(us, u_held, lag_a, rate_step)
         else:
             us = u_held
+        if governed:
+            duty, lng = duty_governor_step(duty, lng, abs(us - us_before), h, c.duty, c.duty_tau, c.ln_duty_min)
         v_dot, eps_dot = saturation.aux_derivatives(vv, w_bar, e2, eps, cc, lam_eps,
                                                     (freeze and abs(beta) >= u_max) or limited)
         eps_dot /= su * su  # eps' = lambda w_bar e2 with w_bar, e2 read in the signal unit
@@ -423,18 +498,18 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     if n and h > 0.0:
         w = rbf.decayed_weights(w, hb, decay ** float(n), g_acc)  # float: CPython and numba both call pow()
     sig = (e_bw, x1d, x2d, u_bar, u_lc, u_dob, u_nn, u_r, alpha_u, beta, vv, e2, eps, saturation.nussbaum(eps), dh,
-           wn, om, th2, us, kf[0], kf[1], kf[2])
-    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us, kf)
+           wn, om, th2, us, kf[0], kf[1], kf[2], duty, math.exp(lng), math.sqrt(cnu[2]), math.sqrt(cnu[3]))
+    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us, kf, duty, lng, cnu)
 
 
 def kernel_sane(c, s: tuple) -> bool:
     """v, eps, omega^, beta, d^, x2^ and W^ finite; |eps| <= nu_eps_max, |omega^| and |W^| below 1e6; the
     Kalman filter's state finite and its covariance positive definite (else the autopilot resets the controller
     and may fall back)."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf = s
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu = s
     if c.kal and not estimator.is_sane(kf):  # off, the filter keeps its (sane) start
         return False
-    for x in (vv, eps, om, beta, dh, x2h, us):
+    for x in (vv, eps, om, beta, dh, x2h, us, duty, lng, cnu[0], cnu[1], cnu[2], cnu[3]):
         if not math.isfinite(x):
             return False
     w_max = 0.0

@@ -150,7 +150,7 @@ class ItaeObjective:
         self._calm = None
         if no_limit_cycle:
             self._calm = calm_scenario(scenario)
-        self.tunables = preset.cls.TUNABLES
+        self.tunables = preset.cls.tunables(preset.params)
         if not self.tunables:
             raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
 

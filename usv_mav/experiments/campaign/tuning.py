@@ -100,7 +100,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     import optuna
 
     refuse_heldout(spec)
-    tunables = preset.cls.TUNABLES
+    tunables = preset.cls.tunables(preset.params)
     if not tunables:
         raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
     n = spec.n_conditions if n_conditions is None else min(n_conditions, spec.n_conditions)
