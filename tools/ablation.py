@@ -93,7 +93,7 @@ REAL_BOAT = [
     ("+ servo model for observer and adaptation, freeze while rate-limited", {**_OFF, "servo_aware": True,
                                                                                **_PAPER_DOB}),
     ("+ robust boundary layer at 0.3 x servo bandwidth", dict(_PAPER_DOB)),
-    ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {"nn_gamma": 1.0}),
+    ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {**NOISE_AWARE_OFF, "nn_gamma": 1.0}),
     ("+ RBF adaptation off, Gamma = 0", NOISE_AWARE_OFF),
     ("+ Kalman filter's yaw rate and disturbance, q_d 2.5, its noises matched", {"duty_target_deg_s": 0.0}),
     ("+ duty governor at 5 deg/s (= vbac)", {}),

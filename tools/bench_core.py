@@ -4,7 +4,8 @@ Used by tools/bench.py (``--section core``). Each controller preset runs the `we
 50 Hz; every ``update`` call (internal steps included) is timed with ``time.perf_counter_ns``. The mission
 figure runs the survey6 plan in `mission-current` in process (navigator, guidance and the moving boat) and
 sets it against a course run of the same boat and duration: the ratio is what a mission costs on top.
-``vbac`` is also timed with the Kalman filter of usv_mav.control.estimator on (VARIANTS).
+``vbac`` (its default: the Kalman filter of usv_mav.control.estimator, its noises matched, the duty governor) is
+also timed without the filter and with the filter for the gains only (VARIANTS).
 
     .venv/bin/python tools/bench_core.py                       # everything
     .venv/bin/python tools/bench_core.py --controllers vbac    # the update cost of these presets (and variants)
@@ -29,7 +30,10 @@ from usv_mav.autopilot import jit  # noqa: E402
 
 
 # Parameter variants of a preset timed beside it: (label, preset, overrides).
-VARIANTS = [("vbac+kalman", "vbac", {"estimator": "kalman"}), ("vbac+kalman_d", "vbac", {"estimator": "kalman_d"})]
+# The default vbac runs the Kalman filter (kalman_d, noises matched) and the duty governor; timed beside it
+# without them, as it was before (docs/paper-fidelity.md sections 13-14).
+VARIANTS = [("vbac-no-filter", "vbac", {"estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0}),
+            ("vbac+kalman", "vbac", {"estimator": "kalman", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0})]
 
 
 def controller_cost(preset_name: str, scenario_name: str = "weak", duration_s: float = 40.0,

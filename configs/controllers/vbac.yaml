@@ -21,8 +21,8 @@ description: >-
   it also carries the error of the hull model, chosen on train); and a rudder duty governor holds the mean
   rudder speed to 5 deg/s (duty_target_deg_s, ArduPilot Rover's 500 deg per 100 s) by slowing the command
   filter, the filter's disturbance estimate and the robust term when the sea or the noise would make the rudder
-  work harder. On train these take the limit cycles from 1 % of the conditions to none and the rudder travel
-  from 819 to 494 deg per 100 s.
+  work harder. On train the default has no limit cycle (the default before these changes: 1 %), 494 deg of
+  rudder travel per 100 s (819) and a median ITAE of 1997 deg*s^2 (1735).
 kind: vbac
 params:
   zeta: 0.707

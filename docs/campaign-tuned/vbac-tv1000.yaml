@@ -33,22 +33,36 @@ params:
   lyapunov_mode: frozen
   servo_aware: true
   estimate_gains: false
+  estimator: kalman_d
+  kf_course: false
+  kf_rate_walk_deg_s: 0.5
+  kf_d_walk_deg_s2: 2.5
+  kf_course_noise_deg: 0.1
+  kf_rate_noise_deg_s: 0.3
   dob_wn_rad_s: 0.0
   dob_zeta: 0.7
   rb_layer_ratio: 0.3
+  servo_rate_share: 1.0
+  rb_layer_rate: false
+  linearize_about: auto
   bumpless: true
+  kf_adapt_tau_s: 10.0
+  duty_target_deg_s: 5.0
+  duty_tau_s: 20.0
+  duty_min_scale: 0.05
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 3.250359987353577
-    zeta: 0.5738842346998035
-    k1: 3.0455290914581266
-    k2: 1.4829692363510898
-    rb_gamma: 2.50212990091907
-    rb_width: 0.0023916988639538415
-    shunt_a: 38.174590707760295
-    rb_layer_ratio: 0.5505007052530205
+    wn_max_rad_s: 0.49999999999999994
+    zeta: 0.707
+    rb_gamma: 0.19999999999999998
+    rb_width: 0.005000000000000002
+    shunt_a: 19.999999999999996
+    rb_layer_ratio: 0.30000000000000004
+    kf_d_walk_deg_s2: 2.5
+    kf_rate_walk_deg_s: 0.49999999999999994
+    duty_target_deg_s: 4.999999999999998
 tuning:
   train:
     campaign: train
@@ -58,12 +72,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 0.386077
+    objective: 0.210808
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.386077
-      itae_ratio_to_reference_mean: 0.361558
+      objective: 0.210808
+      itae_ratio_to_reference_mean: 0.210808
       limit_cycle_share: 0.0
-      over_budget_share: 0.025
-      constraints_met: false
+      over_budget_share: 0.0
+      constraints_met: true

@@ -33,22 +33,36 @@ params:
   lyapunov_mode: frozen
   servo_aware: true
   estimate_gains: false
+  estimator: kalman_d
+  kf_course: false
+  kf_rate_walk_deg_s: 0.5
+  kf_d_walk_deg_s2: 2.5
+  kf_course_noise_deg: 0.1
+  kf_rate_noise_deg_s: 0.3
   dob_wn_rad_s: 0.0
   dob_zeta: 0.7
   rb_layer_ratio: 0.3
+  servo_rate_share: 1.0
+  rb_layer_rate: false
+  linearize_about: auto
   bumpless: true
+  kf_adapt_tau_s: 10.0
+  duty_target_deg_s: 5.0
+  duty_tau_s: 20.0
+  duty_min_scale: 0.05
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 1.4651359888595559
-    zeta: 0.6972898320764578
-    k1: 2.2482767618867725
-    k2: 5.589668018485151
-    rb_gamma: 0.04840451912844751
-    rb_width: 0.0001553398152043981
-    shunt_a: 115.08599462177426
-    rb_layer_ratio: 0.03443758890882926
+    wn_max_rad_s: 0.1766265374886383
+    zeta: 0.4865279304994295
+    rb_gamma: 0.25619885705961293
+    rb_width: 0.000838866763098662
+    shunt_a: 22.11204375989061
+    rb_layer_ratio: 0.027074123065517045
+    kf_d_walk_deg_s2: 0.22264907830113412
+    kf_rate_walk_deg_s: 0.0655467225754752
+    duty_target_deg_s: 4.728652866661449
 tuning:
   train:
     campaign: train
@@ -58,12 +72,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 2.64255
+    objective: 1.04004
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 2.64255
-      itae_ratio_to_reference_mean: 2.64255
+      objective: 1.04004
+      itae_ratio_to_reference_mean: 1.04004
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true

@@ -33,22 +33,36 @@ params:
   lyapunov_mode: frozen
   servo_aware: true
   estimate_gains: false
+  estimator: kalman_d
+  kf_course: false
+  kf_rate_walk_deg_s: 0.5
+  kf_d_walk_deg_s2: 2.5
+  kf_course_noise_deg: 0.1
+  kf_rate_noise_deg_s: 0.3
   dob_wn_rad_s: 0.0
   dob_zeta: 0.7
   rb_layer_ratio: 0.3
+  servo_rate_share: 1.0
+  rb_layer_rate: false
+  linearize_about: auto
   bumpless: true
+  kf_adapt_tau_s: 10.0
+  duty_target_deg_s: 5.0
+  duty_tau_s: 20.0
+  duty_min_scale: 0.05
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.9163208351666322
-    zeta: 0.48592836264547146
-    k1: 6.748955871604815
-    k2: 1.7063732102438223
-    rb_gamma: 0.044720443907167354
-    rb_width: 0.0006460150567688885
-    shunt_a: 34.499539398968665
-    rb_layer_ratio: 0.15815893446168713
+    wn_max_rad_s: 1.2971795812578242
+    zeta: 1.3811489642869232
+    rb_gamma: 1.468792315774925
+    rb_width: 0.19214032685024313
+    shunt_a: 27.94142853430013
+    rb_layer_ratio: 1.2910174865463793
+    kf_d_walk_deg_s2: 0.3366627575382424
+    kf_rate_walk_deg_s: 0.10836519762330359
+    duty_target_deg_s: 2.601249868517172
 tuning:
   train:
     campaign: train
@@ -58,12 +72,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 0.822136
+    objective: 0.3407
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.822136
-      itae_ratio_to_reference_mean: 0.822136
+      objective: 0.3407
+      itae_ratio_to_reference_mean: 0.3407
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
