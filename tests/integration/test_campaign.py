@@ -92,6 +92,26 @@ def test_train_and_heldout_are_disjoint_by_construction():
     assert held.n_conditions == 1000
 
 
+def test_train_corners_is_train_side_and_at_train_s_slow_gear_corner():
+    """configs/campaigns/train-corners.yaml (docs/paper-fidelity.md section 12): drawn within train's ranges at
+    their slow-steering-gear corner, with train-side seeds, and no value in common with heldout."""
+    corners, held, train = load_campaign("train-corners"), load_campaign("heldout"), load_campaign("train")
+    assert corners.role == "train" and corners.n_conditions == 160
+    conds = corners.conditions()
+    assert max(c.values["run.seed"] for c in conds) < 2**30
+    rates = {c.values["plant.rudder_rate_max_deg_s"] for c in conds}
+    lags = {c.values["plant.rudder_lag_s"] for c in conds}
+    assert rates == {10.0, 12.0} and lags == {0.25, 0.3}
+    assert {abs(c.values["course_change_deg"]) for c in conds} == {45.0, 90.0}
+    lo_hi = {v.key: v.args for v in train.vary if v.dist in ("uniform", "scale")}
+    for c in conds:  # inside train's ranges everywhere
+        for key, (lo, hi) in lo_hi.items():
+            if key in c.values and key != "course_change_deg" and not key.startswith("vehicle."):
+                assert lo <= c.values[key] <= hi, key
+    hv = {c.values["run.seed"] for c in held.conditions(1000)}
+    assert not {c.values["run.seed"] for c in conds} & hv
+
+
 def test_a_condition_does_not_depend_on_how_many_there_are(tmp_path):
     spec = load_campaign(small(tmp_path, n=6))
     assert spec.conditions(3) == spec.conditions()[:3]

@@ -124,13 +124,14 @@ VBAC_PARAMS = ParamTable("vbac", [
           "paper; docs/paper-fidelity.md section 13)."),
     deg("duty_target_deg_s", "VB_DUTY", 0.0, 0.0, 100.0, "deg/s",
         "Rudder duty governor: the mean rudder speed (travel per second, averaged over duty_tau_s) the "
-        "controller holds itself to by slowing its command filter (the shunting filter's rate) when the sea or "
-        "the sensor noise would make it work harder; 0 = off, the paper's fixed filter (not in the paper; "
-        "docs/paper-fidelity.md section 14)."),
+        "controller holds itself to by slowing its command filter (the shunting filter's rate), the Kalman "
+        "filter's disturbance estimate and its robust term when the sea or the sensor noise would make the rudder "
+        "work harder; 0 = off (not in the paper; docs/paper-fidelity.md section 14)."),
     Param("duty_tau_s", "VB_DUTY_TAU", 20.0, 0.1, 1e5, "s",
           "Averaging time of the duty governor's rudder speed, and the time its filter scale takes to adapt."),
     Param("duty_min_scale", "VB_DUTY_MIN", 0.05, 0.001, 1.0, "-",
-          "The slowest the duty governor makes the command filter: this share of shunt_a."),
+          "The duty governor's smallest scale: the command filter at this share of shunt_a, the disturbance "
+          "walk at this share, the robust term's boundary layer this many times wider."),
     Param("dt_internal_s", "VB_DT_INT", 0.001, 1e-5, 0.001, "s", "Fixed internal integration step (<= 1 ms)."),
     Param("max_gap_s", "VB_MAX_GAP", 1.0, 0.001, 60.0, "s",
           "Calls further apart than this restart the controller."),
@@ -322,13 +323,14 @@ def duty_governor_step(duty_rad_s: float, ln_scale: float, travel_rad: float, h_
     """One step h of the rudder duty governor (not in the paper; docs/paper-fidelity.md section 14).
 
     duty' = (|u_s'| - duty) / tau: the rudder's mean speed over the last tau (an exponential average of the
-    servo model's travel), and (ln s)' = (1 - duty / target) / tau, held within [ln s_min, 0]: the command
-    filter's rate is s times shunt_a, so it slows while the rudder works harder than the target and comes back
-    to the design's when it does not. An integral law on the log of the scale, as the "automatic sea state"
-    settings of commercial autopilots adapt their rudder response to the rudder activity the sea causes
-    (Fossen 2011, Handbook of Marine Craft Hydrodynamics and Motion Control, sec. 13.1.3, on wave filtering
-    and rudder activity; van Amerongen 1984, Adaptive steering of ships, Automatica 20(1), its rudder-activity
-    criterion)."""
+    servo model's travel), and (ln s)' = (1 - duty / target) / tau, held within [ln s_min, 0]. The kernel uses s
+    for the next call: the command filter's rate s shunt_a (and b0), the Kalman filter's disturbance walk s q_d
+    (its PSD s^2), the robust term's boundary layer divided by s; all slow while the rudder works harder than the
+    target and come back to the design's when it does not. An integral law on the log of the scale, as the
+    "automatic sea state" settings of commercial autopilots adapt their response to the rudder activity the
+    sea causes (van Amerongen 1984, Adaptive steering of ships: a model reference approach, Automatica 20(1),
+    on adapting a ship autopilot to the sea; Fossen 2011, Handbook of Marine Craft Hydrodynamics and Motion
+    Control, on wave filtering in heading autopilots)."""
     duty_rad_s += (travel_rad - h_s * duty_rad_s) / tau_s
     ln_scale += h_s * (1.0 - duty_rad_s / target_rad_s) / tau_s
     if ln_scale > 0.0:
