@@ -17,11 +17,13 @@ from usv_mav.experiments.sim import run_inprocess
 def test_lossy_jittery_vehicle_link_keeps_the_course_and_reports_the_rudder_chatter(tmp_path):
     """20% loss each way with 20 +- 10 ms jitter, realtime, weak: steady error within 2 deg; the rudder chatter
     the 40 ms round trip put on the vbac default of issue 12 (739 deg of travel in 30 s, nothing said) is
-    reported. That default (the paper's observer k1 = 1, k2 = 30 and an adapting RBF network) is given as a
-    file: today's default no longer chatters there (docs/paper-fidelity.md section 8)."""
+    reported. That default (the paper's observer k1 = 1, k2 = 30, an adapting RBF network, no Kalman filter and
+    no duty governor) is given as a file: today's default no longer chatters there (docs/paper-fidelity.md
+    sections 8, 13 and 14)."""
     duration = 30.0  # the chatter watch judges a full FS_CHAT_WIN (30 s)
     old = yaml.safe_load((ROOT / "configs" / "controllers" / "vbac.yaml").read_text())
-    old["params"].update(k1=1.0, k2=30.0, nn_gamma=1.0)
+    old["params"].update(k1=1.0, k2=30.0, nn_gamma=1.0, estimator="none", kf_adapt_tau_s=0.0, kf_d_walk_deg_s2=1.24,
+                         duty_target_deg_s=0.0)
     (tmp_path / "vbac-issue12.yaml").write_text(yaml.safe_dump(old))
     out, s = sitl_run(tmp_path, "lossy", "--realtime", "--duration", str(duration), "--controller",
                    str(tmp_path / "vbac-issue12.yaml"), "--link-faults", "loss=0.2,delay_ms=20,jitter_ms=10,seed=1")

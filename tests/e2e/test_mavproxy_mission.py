@@ -85,10 +85,10 @@ def test_mavproxy_uploads_lists_and_runs_a_six_waypoint_plan_in_real_time(mavpro
         mp.send("mode HOLD")  # usv-sitl run starts in AUTO on its target course; the plan starts on mode AUTO
         mp.expect(r"DO_SET_MODE: ACCEPTED", 5)
 
+        n = tl.mark()  # before the upload: the boat's MISSION_ACK may reach the tlog before MAVProxy says "Sent all"
         mp.send(f"wp load {PLAN}")
         mp.expect(rf"Loaded {len(planned.items)} waypoints from", 10)
         mp.expect(rf"Sent all {len(planned.items)} waypoints", 10)
-        n = tl.mark()
         ack = tl.wait(lambda m: from_boat(m) and m.get_type() == "MISSION_ACK", 5, n)
         assert ack.type == M.MAV_MISSION_ACCEPTED
 
