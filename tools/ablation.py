@@ -37,6 +37,7 @@ from usv_mav.experiments.campaign.runner import run_pair  # noqa: E402
 from usv_mav.experiments.campaign.spec import load_campaign  # noqa: E402
 from usv_mav.experiments.campaign.summary import markdown, summarize  # noqa: E402
 from usv_mav.experiments.compare import calm_scenario  # noqa: E402
+from usv_mav.control.vbac import NOISE_AWARE_OFF  # noqa: E402
 from usv_mav.experiments.sim import run_inprocess  # noqa: E402
 
 # Cumulative path vbac-paper -> vbac; each entry: (label, overrides added at this step).
@@ -54,9 +55,8 @@ PATH = [
     ("+ duty governor at 5 deg/s (= vbac)", {"duty_target_deg_s": 5.0}),
 ]
 
-# The default before its noise-aware changes (docs/paper-fidelity.md sections 13-14): the studies of sections 7,
-# 8 and 13 start from it, as they did when they chose those changes.
-NOISE_AWARE_OFF = {"estimator": "none", "kf_adapt_tau_s": 0.0, "kf_d_walk_deg_s2": 1.24, "duty_target_deg_s": 0.0}
+# NOISE_AWARE_OFF (usv_mav.control.vbac) is the default before its noise-aware changes: the studies of sections
+# 7, 8 and 13 start from it, as they did when they chose those changes.
 
 # vbac with one change reverted to the paper's value.
 REVERT = [

@@ -27,13 +27,14 @@ from sim_vehicle.scenario import load_scenario  # noqa: E402
 from usv_mav.autopilot.presets import load_preset  # noqa: E402
 from usv_mav.common.configfiles import available  # noqa: E402
 from usv_mav.autopilot import jit  # noqa: E402
+from usv_mav.control.vbac import NOISE_AWARE_OFF  # noqa: E402
 
 
 # Parameter variants of a preset timed beside it: (label, preset, overrides).
 # The default vbac runs the Kalman filter (kalman_d, noises matched) and the duty governor; timed beside it
 # without them, as it was before (docs/paper-fidelity.md sections 13-14).
-VARIANTS = [("vbac-no-filter", "vbac", {"estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0}),
-            ("vbac+kalman", "vbac", {"estimator": "kalman", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0})]
+VARIANTS = [("vbac-no-filter", "vbac", NOISE_AWARE_OFF),
+            ("vbac+kalman", "vbac", {**NOISE_AWARE_OFF, "estimator": "kalman"})]
 
 
 def controller_cost(preset_name: str, scenario_name: str = "weak", duration_s: float = 40.0,

@@ -11,6 +11,7 @@ import yaml
 from sim_vehicle.scenario import load_scenario
 from tests.helpers import ROOT, sitl_run
 from usv_mav.autopilot.presets import load_preset
+from usv_mav.control.vbac import NOISE_AWARE_OFF
 from usv_mav.experiments.sim import run_inprocess
 
 
@@ -22,8 +23,7 @@ def test_lossy_jittery_vehicle_link_keeps_the_course_and_reports_the_rudder_chat
     sections 8, 13 and 14)."""
     duration = 30.0  # the chatter watch judges a full FS_CHAT_WIN (30 s)
     old = yaml.safe_load((ROOT / "configs" / "controllers" / "vbac.yaml").read_text())
-    old["params"].update(k1=1.0, k2=30.0, nn_gamma=1.0, estimator="none", kf_adapt_tau_s=0.0, kf_d_walk_deg_s2=1.24,
-                         duty_target_deg_s=0.0)
+    old["params"].update(k1=1.0, k2=30.0, nn_gamma=1.0, **NOISE_AWARE_OFF)
     (tmp_path / "vbac-issue12.yaml").write_text(yaml.safe_dump(old))
     out, s = sitl_run(tmp_path, "lossy", "--realtime", "--duration", str(duration), "--controller",
                    str(tmp_path / "vbac-issue12.yaml"), "--link-faults", "loss=0.2,delay_ms=20,jitter_ms=10,seed=1")

@@ -340,3 +340,14 @@ def test_on_the_paper_s_exact_sensors_the_matched_filter_is_fast():
                                        sc.controller_vehicle())).summary["itae_deg_s2"]
     print(f"\nweak: vbac-paper {paper:.1f}, filter with fixed noises {fixed:.1f}, matched {matched:.1f}")
     assert matched <= 0.5 * paper and matched < 0.5 * fixed
+
+
+def test_matched_step_takes_a_sample_once_and_uses_the_noise_it_matched():
+    kf = estimator.start(0.0, 0.0, 0.0, R_COURSE, R_RATE, estimator.D0_SIGMA_RAD_S2)
+    cnu = (2.0 * R_COURSE, 2.0 * R_RATE, R_COURSE, R_RATE)
+    args = (0.0, 0.0, 20, 0.001, False, 1.0, math.inf, 0.4, 0.6, 1.0, Q_RATE, Q_D, 0.001, 0.01, 10.0)
+    kf1, cnu1 = estimator.step_matched(kf, cnu, *args)
+    pred = estimator.predict(kf, 0.0, 0.0, 20, 0.001, False, 1.0, math.inf, 0.4, 0.6, 1.0, Q_RATE, Q_D)
+    assert kf1 == estimator.update(pred, 0.001, 0.01, cnu1[2], cnu1[3]) and cnu1 != cnu
+    # the same sample again (n = 0): nothing new, nothing changes
+    assert estimator.step_matched(kf1, cnu1, *(args[:2] + (0,) + args[3:])) == (kf1, cnu1)

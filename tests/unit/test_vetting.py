@@ -20,6 +20,7 @@ from sim_vehicle.scenario import load_scenario
 from usv_mav.autopilot.presets import load_preset
 from usv_mav.autopilot.vetting import TIME_BOOT_WRAP_S, VETTING_PARAMS, Bounds, Vetting, max_yaw_rate_rad_s
 from usv_mav.common.units import deg_to_rad, rad_to_deg, wrap_pi
+from usv_mav.control.vbac import NOISE_AWARE_OFF
 from usv_mav.experiments.sim import make_autopilot
 
 SCEN = load_scenario("weak")
@@ -79,11 +80,8 @@ def test_the_bounds_come_from_the_hull():
     assert 10.0 < rad_to_deg(r) < 25.0 and rad_to_deg(BOUNDS.rate_rad_s) < 60.0
 
 
-# vbac as it was when the issue was filed: the raw yaw rate in its gains and observer, no Kalman filter
-FILTERLESS = {"estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0}
-
-
-@pytest.mark.parametrize("name,gains,over", [("vbac", None, FILTERLESS), ("vbac", None, None),
+# NOISE_AWARE_OFF: vbac as it was when the issue was filed (the raw yaw rate in its gains and observer, no filter)
+@pytest.mark.parametrize("name,gains,over", [("vbac", None, NOISE_AWARE_OFF), ("vbac", None, None),
                                              ("vbac-tuned", "realistic", None)])
 def test_the_issue_s_yaw_rate_spike_no_longer_takes_the_rudder(name, gains, over):
     """One ATTITUDE with yawspeed 5 rad/s (below FS_RATE_MAX) at 30 s, the boat on course: without the vetting
@@ -229,7 +227,7 @@ def test_rudder_chatter_is_reported_and_clean_runs_are_not():
     cascade on the realistic boat (its commands jitter with the sensor noise, inside the play)."""
     ap, texts = _chatter_run("realistic", "vbac", None, 60.0,
                              over={"servo_aware": False, "rb_layer_ratio": 0.0, "bumpless": False,
-                                   "estimator": "none", "kf_adapt_tau_s": 0.0, "duty_target_deg_s": 0.0})
+                                   **NOISE_AWARE_OFF})
     print(f"\nrealistic + vbac: {texts[:1]}; fastest: {rad_to_deg(ap.chatter.max_rate_rad_s):.1f} deg/s")
     assert ap.chatter.episodes >= 1 and len(texts) == ap.chatter.episodes
     assert rad_to_deg(ap.chatter.max_rate_rad_s) > 50.0 and "deg/s (FS_CHAT_RATE 8)" in texts[0]

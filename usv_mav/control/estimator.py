@@ -217,6 +217,25 @@ def matched_noise(c_nu: float, nu: float, p_pred: float, weight: float, floor: f
     return c_nu, (r if r > floor else floor)
 
 
+def step_matched(kf: tuple, cnu: tuple, us_rad: float, command_rad: float, n: int, h_s: float, aware: bool,
+                 lag_a: float, rate_step_rad: float, K_per_s: float, T_s: float, alpha_s2_rad2: float,
+                 q_r_rad2_s3: float, q_d_rad2_s5: float, course_rad: float, yaw_rate_rad_s: float,
+                 tau_s: float) -> tuple[tuple, tuple]:
+    """:func:`step` with the measurement noises matched to the innovations over about ``tau_s``:
+    (filter, cnu) with cnu = (C_nu course, C_nu rate, R^ course, R^ rate), the update using the new R^
+    (:func:`matched_noise`). n h = 0: both returned unchanged."""
+    if n <= 0 or not h_s > 0.0:
+        return kf, cnu
+    kf = predict(kf, us_rad, command_rad, n, h_s, aware, lag_a, rate_step_rad, K_per_s, T_s, alpha_s2_rad2,
+                 q_r_rad2_s3, q_d_rad2_s5)
+    nu1, nu2 = innovations(kf, course_rad, yaw_rate_rad_s)
+    wt = n * h_s / tau_s
+    wt = wt if wt < 1.0 else 1.0
+    c1, rc = matched_noise(cnu[0], nu1, kf[3], wt, R_FLOOR_COURSE_RAD2)
+    c2, rr = matched_noise(cnu[1], nu2, kf[6], wt, R_FLOOR_RATE_RAD2_S2)
+    return update(kf, course_rad, yaw_rate_rad_s, rc, rr), (c1, c2, rc, rr)
+
+
 def resume(kf: tuple, yaw_rate_rad_s: float, d_rad_s2: float) -> tuple:
     """A bumpless start: r = r_m and d = (r + alpha r^3) / T - (K/T) u, the disturbance the rudder the boat
     has balances in a steady turn (eq. 1 with r' = 0, observer.resume_disturbance, computed by the caller),

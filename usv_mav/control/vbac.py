@@ -28,6 +28,9 @@ LYAPUNOV_MODES = ("frozen", "fixed")
 LINEARIZE_MODES = ("measured", "nominal", "auto")
 CUBIC_DAMPING_NOMINAL = 1.0  # auto: nominal where the cubic yaw damping at full-rudder turn exceeds the linear
 ESTIMATORS = ("none", "kalman", "kalman_d")
+# The values that turn the noise-aware changes of the bundled default off (docs/paper-fidelity.md sections 13-14):
+# no Kalman filter, fixed noises, the table's disturbance walk, no duty governor; the default as it was before.
+NOISE_AWARE_OFF = {"estimator": "none", "kf_adapt_tau_s": 0.0, "kf_d_walk_deg_s2": 1.24, "duty_target_deg_s": 0.0}
 
 VBAC_PARAMS = ParamTable("vbac", [
     Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
@@ -380,17 +383,11 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
     x1c = x1  # the course the errors are built on
     governed = c.duty > 0.0
-    sh_scale = math.exp(lng) if governed else 1.0  # the duty governor's scale (1: off, or not working)
+    sh_scale = math.exp(lng)  # the duty governor's scale (1 while it is off: ln s stays 0)
     q_d = c.kf_qd * (sh_scale * sh_scale)  # the governor slows the disturbance estimate with the command filter
-    if kal and kf[3] > 0.0 and c.kf_adapt > 0.0 and n > 0 and h > 0.0:  # the filter, its noises matched
-        kf = estimator.predict(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d)
-        nu1, nu2 = estimator.innovations(kf, x1, x2)
-        wt = n * h / c.kf_adapt
-        wt = wt if wt < 1.0 else 1.0
-        c1, rc = estimator.matched_noise(cnu[0], nu1, kf[3], wt, estimator.R_FLOOR_COURSE_RAD2)
-        c2, rr = estimator.matched_noise(cnu[1], nu2, kf[6], wt, estimator.R_FLOOR_RATE_RAD2_S2)
-        cnu = (c1, c2, rc, rr)
-        kf = estimator.update(kf, x1, x2, rc, rr)
+    if kal and kf[3] > 0.0 and c.kf_adapt > 0.0:  # the filter, its noises matched to its innovations
+        kf, cnu = estimator.step_matched(kf, cnu, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d,
+                                         x1, x2, c.kf_adapt)
     elif kal and kf[3] > 0.0:  # the Kalman filter: predict over the interval with the servo model, one update
         kf = estimator.step(kf, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d, x1, x2,
                             c.kf_rc, c.kf_rr)
