@@ -15,13 +15,17 @@ description: >-
   exceeds its linear damping (the Otter, ships), about the measured yaw rate otherwise (lanxin): linearize_about
   auto, chosen on hulls-train (docs/paper-fidelity.md section 10). Noise-aware (docs/paper-fidelity.md sections
   13-14): the time-varying gains, the yaw-rate error and the disturbance compensation u_dob take the yaw rate
-  and the disturbance of a Kalman filter on the Norrbin model with the servo (estimator kalman_d), which matches
+  and the disturbance, and the course errors the course, of a Kalman filter on the Norrbin model with the servo
+  (estimator kalman_d, kf_course), which matches
   its two measurement noises to its innovations over 10 s (kf_adapt_tau_s), so it is neither slow on exact
   sensors nor noisy on poor ones, its disturbance a random walk of 2.5 deg/s^2/sqrt(s) (twice realistic's sea:
   it also carries the error of the hull model, chosen on train); and a rudder duty governor holds the mean
   rudder speed to 5 deg/s (duty_target_deg_s, ArduPilot Rover's 500 deg per 100 s) by slowing the command
   filter, the filter's disturbance estimate and the robust term when the sea or the noise would make the rudder
-  work harder. On train the default has no limit cycle (the default before these changes: 1 %), 494 deg of
+  work harder. The filtered course costs the untuned default 1 % of median ITAE on train (2018 against 1997
+  deg*s^2) and saves the rudder the heading noise moves, which a rudder budget pays for: the vbac tuned at 500 deg
+  per 100 s, with the filtered course, has 13 % less median ITAE on train (2883 against 3303) with 6 % less
+  travel (docs/paper-fidelity.md section 13). On train the default has no limit cycle (the default before these changes: 1 %), 494 deg of
   rudder travel per 100 s (819) and a median ITAE of 1997 deg*s^2 (1735).
 kind: vbac
 params:
@@ -54,6 +58,7 @@ params:
   estimator: kalman_d
   kf_adapt_tau_s: 10.0
   kf_d_walk_deg_s2: 2.5
+  kf_course: true
   duty_target_deg_s: 5.0
   linearize_about: auto
   dt_internal_s: 0.001

@@ -34,7 +34,7 @@ params:
   servo_aware: true
   estimate_gains: false
   estimator: kalman_d
-  kf_course: false
+  kf_course: true
   kf_rate_walk_deg_s: 0.5
   kf_d_walk_deg_s2: 2.5
   kf_course_noise_deg: 0.1
@@ -72,12 +72,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 1.04004
+    objective: 1.0479
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 1.04004
-      itae_ratio_to_reference_mean: 1.04004
+      objective: 1.0479
+      itae_ratio_to_reference_mean: 1.0479
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true

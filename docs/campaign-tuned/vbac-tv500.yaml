@@ -34,7 +34,7 @@ params:
   servo_aware: true
   estimate_gains: false
   estimator: kalman_d
-  kf_course: false
+  kf_course: true
   kf_rate_walk_deg_s: 0.5
   kf_d_walk_deg_s2: 2.5
   kf_course_noise_deg: 0.1
@@ -54,15 +54,15 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 1.2971795812578242
-    zeta: 1.3811489642869232
-    rb_gamma: 1.468792315774925
-    rb_width: 0.19214032685024313
-    shunt_a: 27.94142853430013
-    rb_layer_ratio: 1.2910174865463793
-    kf_d_walk_deg_s2: 0.3366627575382424
-    kf_rate_walk_deg_s: 0.10836519762330359
-    duty_target_deg_s: 2.601249868517172
+    wn_max_rad_s: 2.2347881897977615
+    zeta: 1.6436696922030005
+    rb_gamma: 2.99479705805592
+    rb_width: 0.44639864990064754
+    shunt_a: 17.254130205818296
+    rb_layer_ratio: 1.3558021482369442
+    kf_d_walk_deg_s2: 0.2670905990633147
+    kf_rate_walk_deg_s: 0.5408655120086344
+    duty_target_deg_s: 2.6688650795105713
 tuning:
   train:
     campaign: train
@@ -72,12 +72,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 0.3407
+    objective: 0.303132
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.3407
-      itae_ratio_to_reference_mean: 0.3407
+      objective: 0.303132
+      itae_ratio_to_reference_mean: 0.303132
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
