@@ -167,7 +167,8 @@ def test_compiled_filter_agrees_with_the_plain_one():
 def test_the_filter_updates_once_per_call_and_not_on_a_repeated_sample():
     sc = load_scenario("realistic")
     p = load_preset("vbac")
-    ctrl = p.cls(p.params.replace("<test>", estimator="kalman", **FIXED_NOISE), sc.controller_vehicle())
+    ctrl = p.cls(p.params.replace("<test>", estimator="kalman", kf_course=False, **FIXED_NOISE),
+                 sc.controller_vehicle())
     ctrl.update(0.0, 0.0, 0.0, 0.1)
     kf0, us0, u0 = ctrl._kf, ctrl._servo, ctrl._held_rudder
     c = ctrl._c
