@@ -17,6 +17,7 @@ from usv_mav.common.units import deg_to_rad, rad_to_deg
 from usv_mav.control import observer, robust, servo, tlc
 from usv_mav.control.vbac import VBAC_PARAMS, VbacController
 from usv_mav.experiments import hulls, metrics
+from usv_mav.experiments.campaign.spec import load_campaign
 from usv_mav.experiments.compare import calm_scenario
 from usv_mav.experiments.sim import run_inprocess
 
@@ -214,3 +215,24 @@ def test_the_duty_governor_holds_the_rudder_to_its_target_in_a_heavy_sea():
     print(f"\nlate rudder speed: governor off {free:.2f} deg/s, target 3: {held:.2f} deg/s")
     assert free > 6.0 and held == pytest.approx(3.0, rel=0.15)
     assert np.all(off.trace["sig_duty_scale"] == 1.0) and np.all(off.trace["sig_duty_deg_s"] == 0.0)
+
+
+def test_the_governor_plans_with_a_slower_servo_where_the_gear_is_slower_than_told():
+    """train-corners condition 53 (a 10 deg/s gear with a 0.3 s lag, told 20 deg/s and 0.1 s; K 1.5x the nominal):
+    planning with the servo as told, the default limit-cycles in the calm twin; with the governor also slowing the
+    servo model (duty_servo_exp 0.5, the default) it settles, and the ITAE falls by more than 5x."""
+    spec = load_campaign("train-corners")
+    sc = spec.scenario(spec.condition(53))
+    p = load_preset("vbac")
+    assert p.params.duty_servo_exp == 0.5
+    got = {}
+    for exp in (0.0, 0.5):
+        ctrl = p.cls(p.params.replace("<test>", duty_servo_exp=exp), sc.controller_vehicle())
+        full = run_inprocess(sc, p, ctrl).summary
+        calm = calm_scenario(sc)
+        lc = metrics.is_limit_cycle(run_inprocess(calm, p, p.cls(ctrl.p, calm.controller_vehicle())).summary)
+        got[exp] = (full["itae_deg_s2"], lc)
+    print(f"\ntrain-corners 53: as told ITAE {got[0.0][0]:.0f} limit cycle {got[0.0][1]}; "
+          f"slowed ITAE {got[0.5][0]:.0f} limit cycle {got[0.5][1]}")
+    assert got[0.0][1] and not got[0.5][1]
+    assert got[0.5][0] < got[0.0][0] / 5.0

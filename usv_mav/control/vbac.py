@@ -135,6 +135,9 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("duty_min_scale", "VB_DUTY_MIN", 0.05, 0.001, 1.0, "-",
           "The duty governor's smallest scale: the command filter at this share of shunt_a, the disturbance "
           "walk at this share, the robust term's boundary layer this many times wider."),
+    Param("duty_servo_exp", "VB_DUTY_SRV", 0.0, 0.0, 2.0, "-",
+          "The duty governor also slows the servo model the controller plans with: its rate limit times s to "
+          "this power (0 = the servo as told; docs/paper-fidelity.md section 14)."),
     Param("dt_internal_s", "VB_DT_INT", 0.001, 1e-5, 0.001, "s", "Fixed internal integration step (<= 1 ms)."),
     Param("max_gap_s", "VB_MAX_GAP", 1.0, 0.001, 60.0, "s",
           "Calls further apart than this restart the controller."),
@@ -285,6 +288,7 @@ class VbacConst(NamedTuple):
     duty: float
     duty_tau: float
     ln_duty_min: float
+    duty_servo_exp: float
     kf_adapt: float
 
 
@@ -302,7 +306,8 @@ def make_const(p, vehicle) -> VbacConst:
         p.estimator != "none", p.estimator == "kalman_d", bool(p.kf_course),
         estimator.noise_psd(p.kf_rate_walk_rad_s), estimator.noise_psd(p.kf_d_walk_rad_s2),
         p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s,
-        p.duty_target_rad_s, p.duty_tau_s, math.log(p.duty_min_scale), p.kf_adapt_tau_s)
+        p.duty_target_rad_s, p.duty_tau_s, math.log(p.duty_min_scale), p.duty_servo_exp,
+        p.kf_adapt_tau_s)
 
 
 def linearize_nominal(mode: str, vehicle) -> bool:
@@ -384,6 +389,8 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     x1c = x1  # the course the errors are built on
     governed = c.duty > 0.0
     sh_scale = math.exp(lng)  # the duty governor's scale (1 while it is off: ln s stays 0)
+    if c.duty_servo_exp > 0.0:  # ... and the servo it plans with (section 14)
+        rate_step *= math.exp(c.duty_servo_exp * lng)
     q_d = c.kf_qd * (sh_scale * sh_scale)  # the governor slows the disturbance estimate with the command filter
     if kal and kf[3] > 0.0 and c.kf_adapt > 0.0:  # the filter, its noises matched to its innovations
         kf, cnu = estimator.step_matched(kf, cnu, us, u_held, n, h, aware, lag_a, rate_step, K, T, al, c.kf_qr, q_d,
