@@ -52,6 +52,7 @@ PATH = [
     ("+ RBF adaptation off, Gamma = 0", {"nn_gamma": 0.0}),
     ("+ Kalman filter's yaw rate and disturbance, q_d 2.5", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
     ("+ its noises matched over 10 s", {"kf_adapt_tau_s": 10.0}),
+    ("+ its course in the errors", {"kf_course": True}),
     ("+ duty governor at 5 deg/s (= vbac)", {"duty_target_deg_s": 5.0}),
 ]
 
@@ -70,6 +71,7 @@ REVERT = [
     ("vbac, observer k1 = 1, k2 = 30 (paper), no filter", {**NOISE_AWARE_OFF, "k1": 1.0, "k2": 30.0}),
     ("vbac, no Kalman filter (the observer's d^)", NOISE_AWARE_OFF),
     ("vbac, the filter's noises fixed as told", {"kf_adapt_tau_s": 0.0}),
+    ("vbac, the measured course in the errors", {"kf_course": False}),
     ("vbac, no duty governor", {"duty_target_deg_s": 0.0}),
 ]
 
@@ -95,7 +97,9 @@ REAL_BOAT = [
     ("+ robust boundary layer at 0.3 x servo bandwidth", dict(_PAPER_DOB)),
     ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {**NOISE_AWARE_OFF, "nn_gamma": 1.0}),
     ("+ RBF adaptation off, Gamma = 0", NOISE_AWARE_OFF),
-    ("+ Kalman filter's yaw rate and disturbance, q_d 2.5, its noises matched", {"duty_target_deg_s": 0.0}),
+    ("+ Kalman filter's yaw rate and disturbance, q_d 2.5, its noises matched", {"duty_target_deg_s": 0.0,
+                                                                                  "kf_course": False}),
+    ("+ its course in the errors", {"duty_target_deg_s": 0.0}),
     ("+ duty governor at 5 deg/s (= vbac)", {}),
     ("(no filter) + gains on the estimate", {**NOISE_AWARE_OFF, "estimate_gains": True}),
     ("(no filter) with the observer at 3 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 3.0, "dob_zeta": 0.7}),

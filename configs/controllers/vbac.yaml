@@ -22,9 +22,7 @@ description: >-
   it also carries the error of the hull model, chosen on train); and a rudder duty governor holds the mean
   rudder speed to 5 deg/s (duty_target_deg_s, ArduPilot Rover's 500 deg per 100 s) by slowing the command
   filter, the filter's disturbance estimate and the robust term when the sea or the noise would make the rudder
-  work harder, and then also plans with a slower servo (its rate limit times s^0.5, duty_servo_exp: a rudder
-  that keeps working harder than its target is what a steering gear slower than the told one looks like; on
-  train-corners it removes the default's limit cycles, 1.9 % -> 0, at no cost on train). The filtered course costs the untuned default 1 % of median ITAE on train (2018 against 1997
+  work harder. The filtered course costs the untuned default 1 % of median ITAE on train (2018 against 1997
   deg*s^2) and saves the rudder the heading noise moves, which a rudder budget pays for: the vbac tuned at 500 deg
   per 100 s, with the filtered course, has 13 % less median ITAE on train (2883 against 3303) with 6 % less
   travel (docs/paper-fidelity.md section 13). On train the default has no limit cycle (the default before these changes: 1 %), 494 deg of
@@ -62,6 +60,5 @@ params:
   kf_d_walk_deg_s2: 2.5
   kf_course: true
   duty_target_deg_s: 5.0
-  duty_servo_exp: 0.5
   linearize_about: auto
   dt_internal_s: 0.001

@@ -50,20 +50,20 @@ params:
   duty_target_deg_s: 5.0
   duty_tau_s: 20.0
   duty_min_scale: 0.05
-  duty_servo_exp: 0.5
+  duty_servo_exp: 0.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.6650937541904103
-    zeta: 0.45047035849575506
-    rb_gamma: 0.1388839069158113
-    rb_width: 0.012400781177812344
-    shunt_a: 18.456477168276283
-    rb_layer_ratio: 0.4543565980963642
-    kf_d_walk_deg_s2: 2.0388530036615387
-    kf_rate_walk_deg_s: 0.23785617545611637
-    duty_target_deg_s: 6.401221876905504
+    wn_max_rad_s: 0.49999999999999994
+    zeta: 0.707
+    rb_gamma: 0.19999999999999998
+    rb_width: 0.005000000000000002
+    shunt_a: 19.999999999999996
+    rb_layer_ratio: 0.30000000000000004
+    kf_d_walk_deg_s2: 2.5
+    kf_rate_walk_deg_s: 0.49999999999999994
+    duty_target_deg_s: 4.999999999999998
 tuning:
   train:
     campaign: train
@@ -73,12 +73,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 0.205714
+    objective: 0.211339
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.205714
-      itae_ratio_to_reference_mean: 0.205714
+      objective: 0.211339
+      itae_ratio_to_reference_mean: 0.211339
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true

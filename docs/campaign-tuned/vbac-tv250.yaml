@@ -50,7 +50,7 @@ params:
   duty_target_deg_s: 5.0
   duty_tau_s: 20.0
   duty_min_scale: 0.05
-  duty_servo_exp: 0.5
+  duty_servo_exp: 0.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:

@@ -50,20 +50,20 @@ params:
   duty_target_deg_s: 5.0
   duty_tau_s: 20.0
   duty_min_scale: 0.05
-  duty_servo_exp: 0.5
+  duty_servo_exp: 0.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 2.1016906168235905
-    zeta: 1.7091725894687422
-    rb_gamma: 2.1985499365244814
-    rb_width: 0.048150825485917745
-    shunt_a: 69.33911866844753
-    rb_layer_ratio: 1.9872629838980405
-    kf_d_walk_deg_s2: 0.1388477366603344
-    kf_rate_walk_deg_s: 0.49914741766980125
-    duty_target_deg_s: 2.5068016330553218
+    wn_max_rad_s: 2.2347881897977615
+    zeta: 1.6436696922030005
+    rb_gamma: 2.99479705805592
+    rb_width: 0.44639864990064754
+    shunt_a: 17.254130205818296
+    rb_layer_ratio: 1.3558021482369442
+    kf_d_walk_deg_s2: 0.2670905990633147
+    kf_rate_walk_deg_s: 0.5408655120086344
+    duty_target_deg_s: 2.6688650795105713
 tuning:
   train:
     campaign: train
@@ -73,12 +73,12 @@ tuning:
     evaluations: 80
     seed: 0
     optimiser: optuna TPE
-    objective: 0.395192
+    objective: 0.303132
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.395192
-      itae_ratio_to_reference_mean: 0.395192
+      objective: 0.303132
+      itae_ratio_to_reference_mean: 0.303132
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true

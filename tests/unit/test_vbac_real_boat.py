@@ -217,14 +217,15 @@ def test_the_duty_governor_holds_the_rudder_to_its_target_in_a_heavy_sea():
     assert np.all(off.trace["sig_duty_scale"] == 1.0) and np.all(off.trace["sig_duty_deg_s"] == 0.0)
 
 
-def test_the_governor_plans_with_a_slower_servo_where_the_gear_is_slower_than_told():
+def test_the_governor_can_plan_with_a_slower_servo_where_the_gear_is_slower_than_told():
     """train-corners condition 53 (a 10 deg/s gear with a 0.3 s lag, told 20 deg/s and 0.1 s; K 1.5x the nominal):
-    planning with the servo as told, the default limit-cycles in the calm twin; with the governor also slowing the
-    servo model (duty_servo_exp 0.5, the default) it settles, and the ITAE falls by more than 5x."""
+    planning with the servo as told (the default), vbac limit-cycles in the calm twin; with the governor also
+    slowing the servo model (duty_servo_exp 0.5, an operator setting: rejected as the default on hulls-train) it
+    settles, and the ITAE falls by more than 5x."""
     spec = load_campaign("train-corners")
     sc = spec.scenario(spec.condition(53))
     p = load_preset("vbac")
-    assert p.params.duty_servo_exp == 0.5
+    assert p.params.duty_servo_exp == 0.0
     got = {}
     for exp in (0.0, 0.5):
         ctrl = p.cls(p.params.replace("<test>", duty_servo_exp=exp), sc.controller_vehicle())
