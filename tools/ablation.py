@@ -32,12 +32,12 @@ sys.path.insert(0, str(ROOT))
 
 from sim_vehicle.scenario import load_scenario  # noqa: E402
 from usv_mav.autopilot.presets import load_preset  # noqa: E402
+from usv_mav.control.vbac import NOISE_AWARE_OFF  # noqa: E402
 from usv_mav.experiments import metrics  # noqa: E402
 from usv_mav.experiments.campaign.runner import run_pair  # noqa: E402
 from usv_mav.experiments.campaign.spec import load_campaign  # noqa: E402
 from usv_mav.experiments.campaign.summary import markdown, summarize  # noqa: E402
 from usv_mav.experiments.compare import calm_scenario  # noqa: E402
-from usv_mav.control.vbac import NOISE_AWARE_OFF  # noqa: E402
 from usv_mav.experiments.sim import run_inprocess  # noqa: E402
 
 # Cumulative path vbac-paper -> vbac; each entry: (label, overrides added at this step).

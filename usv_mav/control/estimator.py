@@ -147,8 +147,7 @@ def update(kf: tuple, course_rad: float, yaw_rate_rad_s: float, r_course_rad2: f
     form P+ = (I - K H) P- (I - K H)^T + K R K^T, which keeps P symmetric positive definite in floating point
     (Simon 2006, sec. 5.1; Fossen 2011, ch. 11.3). The course innovation is wrapped: the course is an angle."""
     psi, r, d, p11, p12, p13, p22, p23, p33 = kf
-    n1 = wrap_pi(course_rad - psi)
-    n2 = yaw_rate_rad_s - r
+    n1, n2 = innovations(kf, course_rad, yaw_rate_rad_s)
     s11 = p11 + r_course_rad2
     s22 = p22 + r_rate_rad2_s2
     det = s11 * s22 - p12 * p12
