@@ -56,3 +56,25 @@ def test_the_tuned_set_is_written_as_the_campaigns_entry_and_runs_as_preset_at_c
     assert main(["tune", "--campaign", str(spec), "--controller", "pid-tuned", "--budget", "3", "--quiet",
                  "--out", str(out), "--workers", "1"]) == 0
     assert yaml.safe_load(out.read_text())["per_scenario"]["camp"] == doc["per_scenario"]["camp"]
+
+
+def test_starts_are_the_single_studies_of_consecutive_seeds_and_the_lowest_j_is_kept(tmp_path, capsys):
+    """--starts K splits --budget over K studies seeded seed..seed+K-1: start k is, trial for trial, the single
+    study of its seed with its share of the budget, and the lowest J of them is what is written."""
+    spec = load_campaign(small(tmp_path, n=3))
+    preset = load_preset("pid-tuned")
+    singles = [tune_on_campaign(preset, spec, budget=3, seed=s, workers=1, progress=False) for s in (4, 5, 6)]
+    multi = tune_on_campaign(preset, spec, budget=9, seed=4, workers=1, progress=False, starts=3)
+    assert [p["seed"] for p in multi.per_start] == [4, 5, 6] and multi.evaluations == multi.budget == 9
+    assert [p["objective"] for p in multi.per_start] == [float(f"{r.best_value:.6g}") for r in singles]
+    best = min(singles, key=lambda r: r.best_value)
+    assert multi.best_value == best.best_value == min(r.best_value for r in singles)
+    assert multi.best_params == best.best_params and multi.seed == best.seed
+    with pytest.raises(UsageError, match="--budget = 2 with --starts = 3"):
+        tune_on_campaign(preset, spec, budget=2, seed=4, workers=1, progress=False, starts=3)
+    out = tmp_path / "pid-multi.yaml"
+    assert main(["tune", "--campaign", str(spec.source), "--controller", "pid-tuned", "--budget", "4", "--starts",
+                 "2", "--seed", "4", "--quiet", "--out", str(out), "--workers", "1"]) == 0
+    assert "starts: seed 4 J" in capsys.readouterr().out
+    rec = next(iter(yaml.safe_load(out.read_text())["tuning"].values()))
+    assert [p["seed"] for p in rec["starts"]] == [4, 5] and rec["evaluations"] == 4

@@ -108,7 +108,10 @@ def build_parser() -> OneLineParser:
     t.add_argument("--controller", default="pid-paper", help="preset to start from (its kind is tuned)")
     t.add_argument("--scenario", default="weak")
     t.add_argument("--budget", type=integer("--budget", 1), default=120, help="ITAE evaluations in all")
-    t.add_argument("--starts", type=integer("--starts", 1), default=4, help="multi-start count")
+    t.add_argument("--starts", type=integer("--starts", 1), default=None,
+                   help="multi-start count: Nelder-Mead starts on a scenario (default 4); independent TPE studies "
+                        "seeded --seed, --seed + 1, ... on a --campaign, the lowest J kept (default 1); --budget "
+                        "is split evenly among them")
     t.add_argument("--seed", type=integer("--seed"), default=0)
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")
@@ -279,7 +282,7 @@ def cmd_tune(args) -> int:
         raise UsageError(f"--out = {str(args.out)!r}: is a bundled preset, which a tuning does not overwrite "
                          f"without --force; write to another file (e.g. --out my-{Path(args.out).name}) and "
                          f"compare, or pass --force")
-    result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts, seed=args.seed,
+    result = tune.tune_preset(preset, scenario, budget=args.budget, starts=args.starts or 4, seed=args.seed,
                               progress=not args.quiet, jobs=args.jobs, max_rudder_tv_deg=args.max_rudder_tv,
                               no_limit_cycle=args.no_limit_cycle)
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
@@ -354,13 +357,18 @@ def _tune_campaign(args) -> int:
     preset = load_preset(args.controller)
     cap = 500.0 if args.max_rudder_tv is None else args.max_rudder_tv
     journal = Path(f"{args.out}.optuna.log") if args.out else None
+    starts = args.starts or 1
     result = campaign_tuning.tune_on_campaign(preset, spec, args.budget, args.seed, cap, True, args.backend,
-                                              args.workers, args.address, args.conditions, journal, not args.quiet)
+                                              args.workers, args.address, args.conditions, journal, not args.quiet,
+                                              starts)
     c = result.check
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
     print(f"tuned {preset.kind} on campaign {spec.name} ({args.conditions or spec.n_conditions} conditions, "
           f"reference {spec.reference}): J {result.best_value:.4g} after {result.evaluations} evaluations "
-          f"(seed {args.seed}; rudder TV <= {cap:g} deg per 100 s, no limit cycle): {gains}")
+          f"(seed {result.seed}; rudder TV <= {cap:g} deg per 100 s, no limit cycle): {gains}")
+    if starts > 1:
+        print("starts: " + ", ".join(f"seed {p['seed']} J {p['objective']:.4g}" for p in result.per_start)
+              + f": seed {result.seed} kept")
     print(f"check: mean ITAE / reference {c['itae_ratio_to_reference_mean']:.4g}, limit cycle in "
           f"{100 * c['limit_cycle_share']:.1f} % of conditions, over the rudder budget in "
           f"{100 * c['over_budget_share']:.1f} %: constraints {'met' if c['constraints_met'] else 'NOT MET'}")
@@ -370,6 +378,8 @@ def _tune_campaign(args) -> int:
                   "reference": spec.reference, "budget": result.budget, "evaluations": result.evaluations,
                   "seed": result.seed, "optimiser": "optuna TPE", "objective": float(f"{result.best_value:.6g}"),
                   "max_rudder_tv_deg_per_100s": cap, "no_limit_cycle": True, "check": c}
+        if starts > 1:  # a single study's record stays as it was
+            record["starts"] = result.per_start
         tune.write_preset(args.out, preset, result, spec.name, args.name, entry=entry, record=record)
         print(f"wrote {args.out} (entry {entry}: run it as {args.out}@{entry})")
     return 0

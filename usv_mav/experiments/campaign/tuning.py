@@ -90,19 +90,32 @@ def _per_condition(be: Backend, spec, preset, cap, no_lc, n: int) -> list[dict]:
     return [r for chunk in got for r in chunk]
 
 
+def _split(budget: int, starts: int) -> list[int]:
+    """``budget`` evaluations in all over ``starts`` independent studies, as evenly as they go."""
+    if starts < 1 or budget < starts:
+        raise UsageError(f"--budget = {budget} with --starts = {starts}: each start needs at least one "
+                         f"evaluation (--budget >= --starts >= 1)")
+    return [budget // starts + (1 if k < budget % starts else 0) for k in range(starts)]
+
+
 def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed: int = 0,
                      max_rudder_tv_deg: float | None = 500.0, no_limit_cycle: bool = True, backend: str = "local",
                      workers: int | None = None, address: str | None = None, n_conditions: int | None = None,
-                     journal: Path | None = None, progress: bool = True) -> TuneResult:
+                     journal: Path | None = None, progress: bool = True, starts: int = 1) -> TuneResult:
     """Minimise J over ``preset``'s TUNABLES with ``budget`` evaluations; returns the best gains and a check.
 
-    ``max_rudder_tv_deg`` is per 100 s of run (None: no budget)."""
+    ``max_rudder_tv_deg`` is per 100 s of run (None: no budget). ``starts`` > 1 splits the budget over that
+    many independent TPE studies seeded ``seed``, ``seed + 1``, ... (each one begins at the preset's own
+    values) and keeps the one with the lowest J: one study's best depends on its seed's luck (docs/comparison.md,
+    "the tuner's luck"), and restarts are the plain remedy for a stochastic search. Start k with its share of
+    the budget is the single study of seed ``seed + k``, trial for trial."""
     import optuna
 
     refuse_heldout(spec)
     tunables = preset.cls.tunables(preset.params)
     if not tunables:
         raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
+    shares = _split(budget, starts)
     n = spec.n_conditions if n_conditions is None else min(n_conditions, spec.n_conditions)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     dists = {t.key: optuna.distributions.FloatDistribution(t.lo, t.hi, log=t.log) for t in tunables}
@@ -111,13 +124,8 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         from optuna.storages.journal import JournalFileBackend
 
         storage = optuna.storages.JournalStorage(JournalFileBackend(str(journal)))
-    study = optuna.create_study(study_name=f"{preset.kind}-on-{spec.name}-seed{seed}", storage=storage,
-                                sampler=optuna.samplers.TPESampler(seed=seed), direction="minimize",
-                                load_if_exists=True)
-    if not study.trials:
-        edge = preset.params.edge
-        study.enqueue_trial({t.key: _from_unit(t, _to_unit(t, float(edge[t.key]))) for t in tunables})
     t0 = time.monotonic()
+    studies = []
     with Backend(backend, workers, address) as be:
         ref = _per_condition(be, spec, None, None, False, n)
         ref_itae = [r["itae_deg_s2"] for r in ref]
@@ -129,18 +137,28 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
             per = _per_condition(be, spec, cand, max_rudder_tv_deg, no_limit_cycle, n)
             return sum(r["penalised"] / x for r, x in zip(per, ref_itae)) / n
 
-        done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-        for k in range(len(done), budget):
-            trial = study.ask(dists)
-            study.tell(trial, objective(trial.params))
-            if progress:
-                el = time.monotonic() - t0
-                left = el / (k + 1 - len(done)) * (budget - k - 1)
-                sys.stderr.write(f"\r{k + 1}/{budget} evaluations x {n} conditions, best J {study.best_value:.4g}, "
-                                 f"{el:.0f} s elapsed, ~{left:.0f} s left ")
-                sys.stderr.flush()
+        for k, share in enumerate(shares):
+            s = seed + k
+            study = optuna.create_study(study_name=f"{preset.kind}-on-{spec.name}-seed{s}", storage=storage,
+                                        sampler=optuna.samplers.TPESampler(seed=s), direction="minimize",
+                                        load_if_exists=True)
+            if not study.trials:
+                edge = preset.params.edge
+                study.enqueue_trial({t.key: _from_unit(t, _to_unit(t, float(edge[t.key]))) for t in tunables})
+            done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+            for j in range(len(done), share):
+                trial = study.ask(dists)
+                study.tell(trial, objective(trial.params))
+                if progress:
+                    el = time.monotonic() - t0
+                    tag = f"start {k + 1}/{starts}: " if starts > 1 else ""
+                    sys.stderr.write(f"\r{tag}{j + 1}/{share} evaluations x {n} conditions, best J "
+                                     f"{study.best_value:.4g}, {el:.0f} s elapsed ")
+                    sys.stderr.flush()
+            studies.append((s, study))
         if progress:
             print(file=sys.stderr)
+        best_seed, study = min(studies, key=lambda x: (x[1].best_value, x[0]))
         best = {t.key: float(study.best_params[t.key]) for t in tunables}
         cand = dataclasses.replace(preset, params=preset.params.replace("<check>", **best))
         per = _per_condition(be, spec, cand, max_rudder_tv_deg, True, n)
@@ -151,6 +169,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         "over_budget_share": sum(r["over_budget"] for r in per) / n,
     }
     check["constraints_met"] = check["limit_cycle_share"] == 0 and check["over_budget_share"] == 0
-    trials = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    return TuneResult(best, float(study.best_value), len(trials), [], budget, 1, seed, max_rudder_tv_deg,
-                      no_limit_cycle, check)
+    per_start = [{"seed": s, "evaluations": len([t for t in st.trials if t.state == optuna.trial.TrialState.COMPLETE]),
+                  "objective": float(f"{st.best_value:.6g}")} for s, st in studies]
+    return TuneResult(best, float(study.best_value), sum(p["evaluations"] for p in per_start), per_start, budget,
+                      starts, best_seed, max_rudder_tv_deg, no_limit_cycle, check)
