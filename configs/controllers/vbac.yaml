@@ -60,5 +60,6 @@ params:
   kf_d_walk_deg_s2: 2.5
   kf_course: true
   duty_target_deg_s: 5.0
+  servo_lag_adapt_s: 5.0
   linearize_about: auto
   dt_internal_s: 0.001

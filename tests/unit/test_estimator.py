@@ -254,7 +254,7 @@ def test_vbac_with_the_filter_compiled_equals_plain_bit_for_bit():
     b = run_inprocess(sc, p, p.cls(params, sc.controller_vehicle()), compiled=True)
     assert [k for k in a.trace if not np.array_equal(a.trace[k], b.trace[k], equal_nan=True)] == []
     assert np.ptp(a.trace["sig_x2_kf_deg_s"]) > 1.0  # the filter ran
-    assert vbac.VbacController.SIGNALS[-7:-4] == ("x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
+    assert vbac.VbacController.SIGNALS[-8:-5] == ("x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2")
 
 
 def test_the_noise_defaults_are_the_realistic_scenarios():

@@ -217,23 +217,61 @@ def test_the_duty_governor_holds_the_rudder_to_its_target_in_a_heavy_sea():
     assert np.all(off.trace["sig_duty_scale"] == 1.0) and np.all(off.trace["sig_duty_deg_s"] == 0.0)
 
 
-def test_the_governor_can_plan_with_a_slower_servo_where_the_gear_is_slower_than_told():
-    """train-corners condition 53 (a 10 deg/s gear with a 0.3 s lag, told 20 deg/s and 0.1 s; K 1.5x the nominal):
-    planning with the servo as told (the default), vbac limit-cycles in the calm twin; with the governor also
-    slowing the servo model (duty_servo_exp 0.5, an operator setting: rejected as the default on hulls-train) it
-    settles, and the ITAE falls by more than 5x."""
+def _corners_53(**over) -> tuple[float, bool, float]:
+    """train-corners condition 53 with vbac and ``over``: (ITAE, calm-twin limit cycle, the servo model's lag at
+    the end of the run)."""
     spec = load_campaign("train-corners")
     sc = spec.scenario(spec.condition(53))
     p = load_preset("vbac")
-    assert p.params.duty_servo_exp == 0.0
-    got = {}
-    for exp in (0.0, 0.5):
-        ctrl = p.cls(p.params.replace("<test>", duty_servo_exp=exp), sc.controller_vehicle())
-        full = run_inprocess(sc, p, ctrl).summary
-        calm = calm_scenario(sc)
-        lc = metrics.is_limit_cycle(run_inprocess(calm, p, p.cls(ctrl.p, calm.controller_vehicle())).summary)
-        got[exp] = (full["itae_deg_s2"], lc)
-    print(f"\ntrain-corners 53: as told ITAE {got[0.0][0]:.0f} limit cycle {got[0.0][1]}; "
-          f"slowed ITAE {got[0.5][0]:.0f} limit cycle {got[0.5][1]}")
-    assert got[0.0][1] and not got[0.5][1]
-    assert got[0.5][0] < got[0.0][0] / 5.0
+    ctrl = p.cls(p.params.replace("<test>", **over), sc.controller_vehicle())
+    full = run_inprocess(sc, p, ctrl)
+    calm = calm_scenario(sc)
+    lc = metrics.is_limit_cycle(run_inprocess(calm, p, p.cls(ctrl.p, calm.controller_vehicle())).summary)
+    return full.summary["itae_deg_s2"], lc, float(full.trace["sig_servo_lag_s"][-1])
+
+
+def test_the_servo_model_learns_a_gear_slower_than_told_and_the_limit_cycle_goes():
+    """train-corners condition 53 (a 10 deg/s gear with a 0.3 s lag, told 20 deg/s and 0.1 s; K 1.5x the
+    nominal). Planning with the servo as told (servo_lag_adapt_s 0), vbac limit-cycles in the calm twin. The
+    default adapts the model's lag while the model is on its rate limit (docs/paper-fidelity.md section 15):
+    it learns a lag of at least twice the told one and settles, its ITAE down more than 5x. The governor also
+    slowing the servo model (duty_servo_exp 0.5, an operator setting rejected as a default on hulls-train)
+    settles it too."""
+    assert load_preset("vbac").params.servo_lag_adapt_s == 5.0 and load_preset("vbac").params.duty_servo_exp == 0.0
+    told = _corners_53(servo_lag_adapt_s=0.0)
+    adapted = _corners_53()
+    slowed = _corners_53(servo_lag_adapt_s=0.0, duty_servo_exp=0.5)
+    print(f"\ntrain-corners 53: as told ITAE {told[0]:.0f} limit cycle {told[1]}; adapted ITAE {adapted[0]:.0f} "
+          f"limit cycle {adapted[1]}, lag {adapted[2]:.2f} s; slowed ITAE {slowed[0]:.0f} limit cycle {slowed[1]}")
+    assert told[1] and told[2] == pytest.approx(0.1)
+    assert not adapted[1] and adapted[0] < told[0] / 5.0 and adapted[2] >= 0.2
+    assert not slowed[1] and slowed[0] < told[0] / 5.0
+
+
+def _synthetic_gear(extra_true_s: float, gate: bool, steps: int = 3000, dt_s: float = 0.02, noise: float = 0.0):
+    """The lag adaptation driven by a disturbance estimate that is exactly what a gear extra_true_s slower than
+    the model leaves, -(K/T) extra u_s', with a 0.2 Hz rudder swing of 20 deg (plus white noise in d^)."""
+    K, T = 0.4, 0.6
+    srv = servo.UNSET_SRV
+    rng = np.random.default_rng(3)
+    us_prev = 0.0
+    for k in range(1, steps + 1):
+        us = math.radians(20.0) * math.sin(2 * math.pi * 0.2 * k * dt_s)
+        rate = (us - us_prev) / dt_s
+        lag_model = 0.1 + srv[0]
+        d = -(K / T) * (0.1 + extra_true_s - lag_model) * rate + noise * rng.standard_normal()
+        srv = servo.lag_adaptation_step(srv, d, dt_s, 5.0, K, T, 1.0)
+        srv = servo.lag_regressor(srv, us_prev, us, dt_s, K, T, gate)
+        us_prev = us
+    return srv[0]
+
+
+def test_the_lag_adaptation_finds_the_missing_lag_only_while_gated_and_stays_in_its_bounds():
+    """servo.lag_adaptation_step: with d^ = -(K/T) dtau u_s' the extra lag converges to dtau (within 5 % after
+    60 s at tau 5 s), noise in d^ or not; with the gate shut (the model never on its rate limit) it stays 0; a
+    gear faster than told (dtau < 0) leaves it at 0, and it never passes its bound."""
+    assert _synthetic_gear(0.3, True) == pytest.approx(0.3, rel=0.05)
+    assert _synthetic_gear(0.3, True, noise=math.radians(2.0)) == pytest.approx(0.3, rel=0.05)
+    assert _synthetic_gear(0.3, False) == 0.0
+    assert _synthetic_gear(-0.05, True) == 0.0
+    assert _synthetic_gear(5.0, True) == 1.0

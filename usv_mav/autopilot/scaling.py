@@ -53,7 +53,7 @@ DIMENSIONS: dict[str, dict[str, tuple[float, float, float]]] = {
              "shunt_a": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": RATE,
              # the Kalman filter's random walks: a yaw rate's and a yaw acceleration's change per sqrt(s)
              "kf_rate_walk_deg_s": (0, -1.5, 0), "kf_d_walk_deg_s2": (0, -2.5, 0),
-             "kf_adapt_tau_s": TIME, "duty_target_deg_s": RATE, "duty_tau_s": TIME,
+             "kf_adapt_tau_s": TIME, "duty_target_deg_s": RATE, "duty_tau_s": TIME, "servo_lag_adapt_s": TIME,
              "dt_internal_s": TIME, "max_gap_s": TIME},
 }
 RELATIVE = "relative"

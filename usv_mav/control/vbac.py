@@ -140,6 +140,12 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("duty_servo_exp", "VB_DUTY_SRV", 0.0, 0.0, 2.0, "-",
           "The duty governor also slows the servo model the controller plans with: its rate limit times s to "
           "this power (0 = the servo as told; docs/paper-fidelity.md section 14)."),
+    Param("servo_lag_adapt_s", "VB_SRV_ADAPT", 0.0, 0.0, 1e5, "s",
+          "The servo model's lag adapts to the steering gear's over about this long: the extra lag that "
+          "decorrelates the disturbance estimate from the model's rudder rate (0 = the lag as told; not in the "
+          "paper; docs/paper-fidelity.md section 15). Needs a told lag (VEH_RUD_LAG > 0)."),
+    Param("servo_lag_max_ratio", "VB_SRV_LAGX", 10.0, 0.0, 100.0, "-",
+          "The adapted extra lag is at most this many times the told lag."),
     Param("dt_internal_s", "VB_DT_INT", 0.001, 1e-5, 0.001, "s", "Fixed internal integration step (<= 1 ms)."),
     Param("max_gap_s", "VB_MAX_GAP", 1.0, 0.001, 60.0, "s",
           "Calls further apart than this restart the controller."),
@@ -154,7 +160,7 @@ class VbacController(Controller):
     SIGNALS = ("e_course_rad", "x1d_rad", "x2d_rad_s", "u_bar_rad", "u_lc_rad", "u_dob_rad", "u_nn_rad",
                "u_r_rad", "alpha_u_rad", "beta_rad", "v_rad", "e2_rad", "eps", "n_eps", "d_hat_rad_s2",
                "wn_rad_per_s", "omega_hat", "theta2", "servo_rad", "x1_kf_rad", "x2_kf_rad_s", "d_kf_rad_s2",
-               "duty_rad_s", "duty_scale", "kf_course_noise_rad", "kf_rate_noise_rad_s")
+               "duty_rad_s", "duty_scale", "kf_course_noise_rad", "kf_rate_noise_rad_s", "servo_lag_s")
     # Search bounds for the tuner. On a real servo (rate limit, lag) the observer's damping matters most:
     # k1 = 1, k2 = 30 is a DOB with zeta = k1 / (2 sqrt k2) = 0.09 that limit-cycles with a 20 deg/s rudder,
     # so k1 and k2 span both well- and lightly-damped observers; rb_gamma lets the tuner weaken the robust
@@ -207,12 +213,12 @@ class VbacController(Controller):
     def _state(self) -> tuple:
         return (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
                 self._eps, self._held_rudder, self._sigt, self._servo, self._kf, self._duty, self._lng,
-                self._cnu)
+                self._cnu, self._srv)
 
     def _set_state(self, s: tuple) -> None:
         (self._z, self._p, self._q, self._x2_hat, self._d_hat, self._w, self._omega, self._beta, self._v,
          self._eps, self._held_rudder, self._sigt, self._servo, self._kf, self._duty, self._lng,
-         self._cnu) = s
+         self._cnu, self._srv) = s
         self._sig = dict(zip(self.SIGNALS, self._sigt))
 
     def _start(self, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> None:
@@ -292,6 +298,8 @@ class VbacConst(NamedTuple):
     ln_duty_min: float
     duty_servo_exp: float
     kf_adapt: float
+    srv_tau: float
+    srv_extra_max: float
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -309,7 +317,8 @@ def make_const(p, vehicle) -> VbacConst:
         estimator.noise_psd(p.kf_rate_walk_rad_s), estimator.noise_psd(p.kf_d_walk_rad_s2),
         p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s,
         p.duty_target_rad_s, p.duty_tau_s, math.log(p.duty_min_scale), p.duty_servo_exp,
-        p.kf_adapt_tau_s)
+        p.kf_adapt_tau_s, p.servo_lag_adapt_s if p.servo_aware and vehicle.rudder_lag_s > 0.0 else 0.0,
+        p.servo_lag_max_ratio * float(vehicle.rudder_lag_s))
 
 
 def linearize_nominal(mode: str, vehicle) -> bool:
@@ -353,10 +362,11 @@ def duty_governor_step(duty_rad_s: float, ln_scale: float, travel_rad: float, h_
 def kernel_start(c, x1: float, x2: float, tgt: float) -> tuple:
     """Initial state (reference filters on the measurement, estimates zero, the Kalman filter on the
     measurement), signals filled."""
-    sig = (0.0,) * 26
+    sig = (0.0,) * 27
     kf = estimator.start(x1, x2, 0.0, c.kf_rc, c.kf_rr, estimator.D0_SIGMA_RAD_S2)
     cnu = (2.0 * c.kf_rc, 2.0 * c.kf_rr, c.kf_rc, c.kf_rr)  # innovation variances P- + R, R^ as told
-    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0, kf, 0.0, 0.0, cnu)
+    s = (x1, x1, 0.0, x2, 0.0, [0.0] * c.nn_n, 0.0, 0.0, 0.0, c.eps0, 0.0, sig, 0.0, kf, 0.0, 0.0, cnu,
+         servo.UNSET_SRV)
     return kernel_advance(c, s, 1, 0.0, x1, x2, tgt)
 
 
@@ -369,7 +379,7 @@ def kernel_resume(c, s: tuple, u0: float, x2: float) -> tuple:
     v = c.u_max * math.atanh(u / c.u_max)
     dh = observer.resume_disturbance(x2, u, c.K, c.T, c.al)
     return (s[0], s[1], s[2], s[3], dh, s[5], s[6], u, v, s[9], u, s[11], u, estimator.resume(s[13], x2, dh),
-            s[14], s[15], s[16])
+            s[14], s[15], s[16], s[17])
 
 
 def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
@@ -378,16 +388,19 @@ def kernel_output(c, s: tuple, x1: float, x2: float, tgt: float):
     if not math.isfinite(rudder):
         rudder = 0.0
     return rudder, (s[0], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[9], rudder, s[11], s[12], s[13], s[14],
-                    s[15], s[16]), s[11]
+                    s[15], s[16], s[17]), s[11]
 
 
 def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: float) -> tuple:
     """n internal steps of h with the measurement (x1, x2) held; returns the new state."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu = s
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu, srv = s
     K, T, al = c.K, c.T, c.al
     u_max = c.u_max
     aware, est, kal = c.aware, c.est, c.kal
-    lag_a, rate_step = servo.servo_constants(c.lag, c.rate_max, h)
+    us_entry = us
+    if c.srv_tau > 0.0 and n:  # the servo model's lag adapted to the gear's (section 15)
+        srv = servo.lag_adaptation_step(srv, kf[2] if kal else dh, n * h, c.srv_tau, K, T, c.srv_extra_max)
+    lag_a, rate_step = servo.servo_constants(c.lag + srv[0], c.rate_max, h)
     x1c = x1  # the course the errors are built on
     governed = c.duty > 0.0
     sh_scale = math.exp(lng)  # the duty governor's scale (1 while it is off: ln s stays 0)
@@ -437,7 +450,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
         swing = g5 * abs(om)
         tau_servo = robust.servo_time_constant(c.lag, c.rate_max, swing if swing < u_max else u_max)
     rw = robust.boundary_layer_width(c.rw, om, p22, delta, K, T, tau_servo, c.layer_ratio) / sh_scale
-    limited = False
+    limited = hit_limit = False
     printed_ref = c.printed_ref
     decay = 1.0 - h * gam * kap
     hh = rbf.dot(hb, hb)
@@ -476,6 +489,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
         us_before = us
         if aware:  # the servo model: the rudder the boat has, and whether the servo is on its rate limit
             us, limited = servo.servo_step(us, u_held, lag_a, rate_step)
+            hit_limit = hit_limit or limited
         else:
             us = u_held
         if governed:
@@ -506,18 +520,21 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     if n and h > 0.0:
         w = rbf.decayed_weights(w, hb, decay ** float(n), g_acc)  # float: CPython and numba both call pow()
     sig = (e_bw, x1d, x2d, u_bar, u_lc, u_dob, u_nn, u_r, alpha_u, beta, vv, e2, eps, saturation.nussbaum(eps), dh,
-           wn, om, th2, us, kf[0], kf[1], kf[2], duty, math.exp(lng), math.sqrt(cnu[2]), math.sqrt(cnu[3]))
-    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us, kf, duty, lng, cnu)
+           wn, om, th2, us, kf[0], kf[1], kf[2], duty, math.exp(lng), math.sqrt(cnu[2]), math.sqrt(cnu[3]),
+           c.lag + srv[0])
+    if c.srv_tau > 0.0 and n:
+        srv = servo.lag_regressor(srv, us_entry, us, n * h, K, T, hit_limit)
+    return (z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, sig, us, kf, duty, lng, cnu, srv)
 
 
 def kernel_sane(c, s: tuple) -> bool:
     """v, eps, omega^, beta, d^, x2^ and W^ finite; |eps| <= nu_eps_max, |omega^| and |W^| below 1e6; the
     Kalman filter's state finite and its covariance positive definite (else the autopilot resets the controller
     and may fall back)."""
-    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu = s
+    z, pf, q, x2h, dh, w, om, beta, vv, eps, u_held, _, us, kf, duty, lng, cnu, srv = s
     if c.kal and not estimator.is_sane(kf):  # off, the filter keeps its (sane) start
         return False
-    for x in (vv, eps, om, beta, dh, x2h, us, duty, lng, cnu[0], cnu[1], cnu[2], cnu[3]):
+    for x in (vv, eps, om, beta, dh, x2h, us, duty, lng, cnu[0], cnu[1], cnu[2], cnu[3]) + srv:
         if not math.isfinite(x):
             return False
     w_max = 0.0
