@@ -53,7 +53,8 @@ PATH = [
     ("+ Kalman filter's yaw rate and disturbance, q_d 2.5", {"estimator": "kalman_d", "kf_d_walk_deg_s2": 2.5}),
     ("+ its noises matched over 10 s", {"kf_adapt_tau_s": 10.0}),
     ("+ its course in the errors", {"kf_course": True}),
-    ("+ duty governor at 5 deg/s (= vbac)", {"duty_target_deg_s": 5.0}),
+    ("+ duty governor at 5 deg/s", {"duty_target_deg_s": 5.0}),
+    ("+ servo lag adapted while rate-limited, 5 s (= vbac)", {"servo_lag_adapt_s": 5.0}),
 ]
 
 # NOISE_AWARE_OFF (usv_mav.control.vbac) is the default before its noise-aware changes: the studies of sections
@@ -73,6 +74,7 @@ REVERT = [
     ("vbac, the filter's noises fixed as told", {"kf_adapt_tau_s": 0.0}),
     ("vbac, the measured course in the errors", {"kf_course": False}),
     ("vbac, no duty governor", {"duty_target_deg_s": 0.0}),
+    ("vbac, the servo's lag as told", {"servo_lag_adapt_s": 0.0}),
 ]
 
 # Readings of vbac-paper that we considered and rejected, and sensitivity of what the paper leaves open.
@@ -98,9 +100,11 @@ REAL_BOAT = [
     ("+ observer at 8 rad/s, zeta 0.7: k1 = 11.2, k2 = 64", {**NOISE_AWARE_OFF, "nn_gamma": 1.0}),
     ("+ RBF adaptation off, Gamma = 0", NOISE_AWARE_OFF),
     ("+ Kalman filter's yaw rate and disturbance, q_d 2.5, its noises matched", {"duty_target_deg_s": 0.0,
-                                                                                  "kf_course": False}),
-    ("+ its course in the errors", {"duty_target_deg_s": 0.0}),
-    ("+ duty governor at 5 deg/s (= vbac)", {}),
+                                                                                  "kf_course": False,
+                                                                                  "servo_lag_adapt_s": 0.0}),
+    ("+ its course in the errors", {"duty_target_deg_s": 0.0, "servo_lag_adapt_s": 0.0}),
+    ("+ duty governor at 5 deg/s", {"servo_lag_adapt_s": 0.0}),
+    ("+ servo lag adapted while rate-limited (= vbac)", {}),
     ("(no filter) + gains on the estimate", {**NOISE_AWARE_OFF, "estimate_gains": True}),
     ("(no filter) with the observer at 3 rad/s, zeta 0.7", {**NOISE_AWARE_OFF, "dob_wn_rad_s": 3.0, "dob_zeta": 0.7}),
 ]

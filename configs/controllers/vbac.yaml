@@ -25,8 +25,12 @@ description: >-
   work harder. The filtered course costs the untuned default 1 % of median ITAE on train (2018 against 1997
   deg*s^2) and saves the rudder the heading noise moves, which a rudder budget pays for: the vbac tuned at 500 deg
   per 100 s, with the filtered course, has 13 % less median ITAE on train (2883 against 3303) with 6 % less
-  travel (docs/paper-fidelity.md section 13). On train the default has no limit cycle (the default before these changes: 1 %), 494 deg of
-  rudder travel per 100 s (819) and a median ITAE of 1997 deg*s^2 (1735).
+  travel (docs/paper-fidelity.md section 13). The servo model's lag adapts
+  to the steering gear's while the model is on its rate limit (servo_lag_adapt_s 5 s, at most 10x the told lag;
+  docs/paper-fidelity.md section 15): a gear slower than its datasheet made the law limit-cycle (train-corners:
+  1.9 % of the conditions; with the adaptation none, for 1 % of median ITAE on train, 2018 -> 2037 deg*s^2). On
+  train the default has no limit cycle (the default before these changes: 1 %), 505 deg of
+  rudder travel per 100 s (819) and a median ITAE of 2037 deg*s^2 (1735).
 kind: vbac
 params:
   zeta: 0.707

@@ -30,9 +30,9 @@ CUBIC_DAMPING_NOMINAL = 1.0  # auto: nominal where the cubic yaw damping at full
 ESTIMATORS = ("none", "kalman", "kalman_d")
 # The values that turn the noise-aware changes of the bundled default off (docs/paper-fidelity.md sections 13-14):
 # no Kalman filter, fixed noises, the table's disturbance walk, the measured course in the errors, no duty
-# governor; the default as it was before.
+# governor, the servo's lag as told (section 15); the default as it was before.
 NOISE_AWARE_OFF = {"estimator": "none", "kf_adapt_tau_s": 0.0, "kf_d_walk_deg_s2": 1.24, "kf_course": False,
-                   "duty_target_deg_s": 0.0}
+                   "duty_target_deg_s": 0.0, "servo_lag_adapt_s": 0.0}
 
 VBAC_PARAMS = ParamTable("vbac", [
     Param("zeta", "VB_ZETA", 0.707, 0.05, 5.0, "-", "Damping of the desired closed loop (eq. 17; Section 5: 0.707)."),
