@@ -209,3 +209,17 @@ def test_ray_gives_the_rows_of_the_local_backend(tmp_path):
     assert read_final(tmp_path / "ray") == read_final(tmp_path / "local")
     assert (tmp_path / "ray" / "runs.parquet").read_bytes() == (tmp_path / "local" / "runs.parquet").read_bytes()
 
+
+
+def test_a_campaign_of_one_controller_has_no_ratio_and_says_so_without_warnings(tmp_path, capsys):
+    """One controller has no peer: its ratios are nan (shown as such), its wins 100 %, and numpy and
+    matplotlib print nothing (they used to warn about an all-NaN slice and an empty legend)."""
+    import warnings
+
+    out = tmp_path / "one"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert main(["campaign", str(small(tmp_path, n=2)), "--out", str(out), "--quiet", "--workers", "1",
+                     "--controllers", "pid-tuned"]) == 0
+    captured = capsys.readouterr()
+    assert "| pid-tuned | 2 | nan | nan | nan | nan | 0.0 % | 100.0 % |" in captured.out and captured.err == ""

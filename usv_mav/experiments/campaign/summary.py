@@ -69,10 +69,12 @@ def summarize(rows: list[dict], controllers: list[str]) -> dict:
         x = np.array([r[i] for i in mine], dtype=float)
         tv = np.array([rows[i]["rudder_tv_deg"] for i in mine], dtype=float)
         score = np.array([_value(rows[i], metric) for i in mine], dtype=float)
+        fin = x[np.isfinite(x)]  # no peer (a campaign of one controller): no ratio, nan, and no numpy warning
         out[c] = {
             "conditions": len(mine),
-            f"{pre}_ratio_mean": float(np.nanmean(x)), f"{pre}_ratio_median": float(np.nanmedian(x)),
-            f"{pre}_ratio_p90": float(np.nanpercentile(x, 90)), f"{pre}_ratio_worst": float(np.nanmax(x)),
+            **({f"{pre}_ratio_mean": float(np.mean(fin)), f"{pre}_ratio_median": float(np.median(fin)),
+                f"{pre}_ratio_p90": float(np.percentile(fin, 90)), f"{pre}_ratio_worst": float(np.max(fin))}
+               if fin.size else {f"{pre}_ratio_{k}": math.nan for k in ("mean", "median", "p90", "worst")}),
             "limit_cycle_share": float(np.mean([bool(rows[i]["limit_cycle"]) for i in mine])),
             "wins_share": wins[c] / len(by_cond),
             **({"itae_median_deg_s2": float(np.median(score))} if pre == "itae" else
@@ -135,7 +137,8 @@ def plots(rows: list[dict], controllers: list[str], out: Path, title: str) -> li
     ax.set_ylabel("share of conditions")
     ax.set_title(f"CDF of the {what} ratio: {title}")
     ax.grid(True, alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # a campaign of one controller has no ratio to plot
+        ax.legend(fontsize=8)
     fig.tight_layout()
     paths = [out / "ratio_cdf.png"]
     atomic_write_bytes(paths[0], _png(fig))
