@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wo_rad_s: 1.1610775383879062
-    wc_rad_s: 1.9527105825668583
-    b0_scale: 0.5590847398884982
+    wo_rad_s: 1.4786747259884085
+    wc_rad_s: 1.330243279017148
+    b0_scale: 0.5247219752923492
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 2
     optimiser: optuna TPE
-    objective: 0.310259
+    objective: 0.30127
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.310259
-      itae_ratio_to_reference_mean: 0.310259
+      objective: 0.30127
+      itae_ratio_to_reference_mean: 0.30127
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.310259
+    - seed: 1
+      evaluations: 80
+      objective: 0.324645
+    - seed: 2
+      evaluations: 80
+      objective: 0.30127

@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wo_rad_s: 1.8368049586381565
-    wc_rad_s: 1.124087720126958
-    b0_scale: 2.6253589811364795
+    wo_rad_s: 1.7033038058570344
+    wc_rad_s: 0.9913160029257693
+    b0_scale: 2.08550852937256
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 1
     optimiser: optuna TPE
-    objective: 1.197
+    objective: 1.19647
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 1.197
-      itae_ratio_to_reference_mean: 1.13023
+      objective: 1.19647
+      itae_ratio_to_reference_mean: 1.07754
       limit_cycle_share: 0.0
-      over_budget_share: 0.05
+      over_budget_share: 0.025
       constraints_met: false
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 1.197
+    - seed: 1
+      evaluations: 80
+      objective: 1.19647
+    - seed: 2
+      evaluations: 80
+      objective: 1.22283

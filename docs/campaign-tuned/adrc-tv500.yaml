@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wo_rad_s: 1.0028840137751462
-    wc_rad_s: 2.1592523136221637
-    b0_scale: 1.0662832699476978
+    wo_rad_s: 1.5481790732366572
+    wc_rad_s: 1.4818768154579862
+    b0_scale: 1.3604770778382451
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 1
     optimiser: optuna TPE
-    objective: 0.561228
+    objective: 0.548157
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.561228
-      itae_ratio_to_reference_mean: 0.561228
+      objective: 0.548157
+      itae_ratio_to_reference_mean: 0.548157
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.561228
+    - seed: 1
+      evaluations: 80
+      objective: 0.548157
+    - seed: 2
+      evaluations: 80
+      objective: 0.691886

@@ -18,27 +18,37 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 8.14545851558212
-    acc_max_deg_s2: 328.13774653239045
-    rat_ff: 0.0658347106852021
-    rat_p: 0.6853593821929573
-    rat_i: 0.18758909670889162
-    rat_d: 0.0030367831824427856
+    ang_p: 3.4859141455594775
+    acc_max_deg_s2: 4.618233804336279
+    rat_ff: 1.5964482488127039
+    rat_p: 3.301433199918987
+    rat_i: 0.04318867190013859
+    rat_d: 0.09795475086146586
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 2
     optimiser: optuna TPE
-    objective: 0.363589
+    objective: 0.270657
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.363589
-      itae_ratio_to_reference_mean: 0.363589
+      objective: 0.270657
+      itae_ratio_to_reference_mean: 0.241552
       limit_cycle_share: 0.0
-      over_budget_share: 0.0
-      constraints_met: true
+      over_budget_share: 0.025
+      constraints_met: false
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.363589
+    - seed: 1
+      evaluations: 80
+      objective: 0.275347
+    - seed: 2
+      evaluations: 80
+      objective: 0.270657

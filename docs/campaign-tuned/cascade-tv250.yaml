@@ -18,27 +18,37 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 6.0065085067964015
-    acc_max_deg_s2: 63.41003761130287
-    rat_ff: 0.0962262951800778
-    rat_p: 0.2327821885261429
-    rat_i: 0.051665795581938026
-    rat_d: 0.0013423920169647132
+    ang_p: 2.034468177209631
+    acc_max_deg_s2: 4.086139440177602
+    rat_ff: 1.204537942331273
+    rat_p: 0.10791513737738688
+    rat_i: 0.1552141921804127
+    rat_d: 0.0025201748329303406
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 2
     optimiser: optuna TPE
-    objective: 0.837453
+    objective: 0.78714
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 0.837453
-      itae_ratio_to_reference_mean: 0.837453
+      objective: 0.78714
+      itae_ratio_to_reference_mean: 0.78714
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.837453
+    - seed: 1
+      evaluations: 80
+      objective: 0.858501
+    - seed: 2
+      evaluations: 80
+      objective: 0.78714

@@ -21,7 +21,7 @@ per_scenario:
     ang_p: 15.018659525697977
     acc_max_deg_s2: 42.55387625313776
     rat_ff: 0.35416360767369426
-    rat_p: 0.3237076595327544
+    rat_p: 0.32370765953275427
     rat_i: 0.15939973261762164
     rat_d: 0.003447031074372456
 tuning:
@@ -29,8 +29,8 @@ tuning:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
+    budget: 240
+    evaluations: 240
     seed: 0
     optimiser: optuna TPE
     objective: 0.420125
@@ -42,3 +42,13 @@ tuning:
       limit_cycle_share: 0.0
       over_budget_share: 0.025
       constraints_met: false
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.420125
+    - seed: 1
+      evaluations: 80
+      objective: 0.488986
+    - seed: 2
+      evaluations: 80
+      objective: 0.482554

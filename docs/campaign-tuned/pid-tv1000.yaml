@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    kp: 3.826070051260208
-    ki: 0.20231757926834235
-    kd: 1.0955988493400963
+    kp: 3.208373707103083
+    ki: 0.2272418246685893
+    kd: 2.332830982758134
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 1
     optimiser: optuna TPE
-    objective: 0.302322
+    objective: 0.300919
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.302322
-      itae_ratio_to_reference_mean: 0.302322
+      objective: 0.300919
+      itae_ratio_to_reference_mean: 0.300919
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.302322
+    - seed: 1
+      evaluations: 80
+      objective: 0.300919
+    - seed: 2
+      evaluations: 80
+      objective: 0.307679

@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    kp: 0.7366851553988168
-    ki: 0.07179462310257034
-    kd: 0.055627211780020155
+    kp: 0.7443114442988751
+    ki: 0.1177683206010592
+    kd: 0.08896084388749045
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 2
     optimiser: optuna TPE
-    objective: 0.910461
+    objective: 0.846789
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 0.910461
-      itae_ratio_to_reference_mean: 0.910461
+      objective: 0.846789
+      itae_ratio_to_reference_mean: 0.846789
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.910461
+    - seed: 1
+      evaluations: 80
+      objective: 0.933164
+    - seed: 2
+      evaluations: 80
+      objective: 0.846789

@@ -10,24 +10,34 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    kp: 1.7481681287824344
-    ki: 0.2031068742480362
-    kd: 0.014451775627159736
+    kp: 1.7238541157976344
+    ki: 0.251071647015316
+    kd: 0.04392856376751049
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 2
     optimiser: optuna TPE
-    objective: 0.498787
+    objective: 0.498442
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.498787
-      itae_ratio_to_reference_mean: 0.498787
+      objective: 0.498442
+      itae_ratio_to_reference_mean: 0.498442
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.498787
+    - seed: 1
+      evaluations: 80
+      objective: 0.528751
+    - seed: 2
+      evaluations: 80
+      objective: 0.498442

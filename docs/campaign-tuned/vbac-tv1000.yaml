@@ -51,6 +51,8 @@ params:
   duty_tau_s: 20.0
   duty_min_scale: 0.05
   duty_servo_exp: 0.0
+  servo_lag_adapt_s: 5.0
+  servo_lag_max_ratio: 10.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
@@ -69,16 +71,26 @@ tuning:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
+    budget: 240
+    evaluations: 240
     seed: 0
     optimiser: optuna TPE
-    objective: 0.211339
+    objective: 0.206954
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.211339
-      itae_ratio_to_reference_mean: 0.211339
+      objective: 0.206954
+      itae_ratio_to_reference_mean: 0.206954
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.206954
+    - seed: 1
+      evaluations: 80
+      objective: 0.206954
+    - seed: 2
+      evaluations: 80
+      objective: 0.206954

@@ -51,34 +51,46 @@ params:
   duty_tau_s: 20.0
   duty_min_scale: 0.05
   duty_servo_exp: 0.0
+  servo_lag_adapt_s: 5.0
+  servo_lag_max_ratio: 10.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.1766265374886383
-    zeta: 0.4865279304994295
-    rb_gamma: 0.25619885705961293
-    rb_width: 0.000838866763098662
-    shunt_a: 22.11204375989061
-    rb_layer_ratio: 0.027074123065517045
-    kf_d_walk_deg_s2: 0.22264907830113412
-    kf_rate_walk_deg_s: 0.0655467225754752
-    duty_target_deg_s: 4.728652866661449
+    wn_max_rad_s: 0.1936760719536268
+    zeta: 0.9602050406795303
+    rb_gamma: 0.4459422783437643
+    rb_width: 0.014736069908707487
+    shunt_a: 78.02295098030814
+    rb_layer_ratio: 1.6179417362429709
+    kf_d_walk_deg_s2: 0.23913186269354858
+    kf_rate_walk_deg_s: 0.05122780825626182
+    duty_target_deg_s: 1.8012376358931048
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
-    seed: 0
+    budget: 240
+    evaluations: 240
+    seed: 1
     optimiser: optuna TPE
-    objective: 1.0479
+    objective: 0.581964
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 1.0479
-      itae_ratio_to_reference_mean: 1.0479
+      objective: 0.581964
+      itae_ratio_to_reference_mean: 0.581964
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 1.04922
+    - seed: 1
+      evaluations: 80
+      objective: 0.581964
+    - seed: 2
+      evaluations: 80
+      objective: 3.07472

@@ -51,34 +51,46 @@ params:
   duty_tau_s: 20.0
   duty_min_scale: 0.05
   duty_servo_exp: 0.0
+  servo_lag_adapt_s: 5.0
+  servo_lag_max_ratio: 10.0
   dt_internal_s: 0.001
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 2.2347881897977615
-    zeta: 1.6436696922030005
-    rb_gamma: 2.99479705805592
-    rb_width: 0.44639864990064754
-    shunt_a: 17.254130205818296
-    rb_layer_ratio: 1.3558021482369442
-    kf_d_walk_deg_s2: 0.2670905990633147
-    kf_rate_walk_deg_s: 0.5408655120086344
-    duty_target_deg_s: 2.6688650795105713
+    wn_max_rad_s: 1.228188674840428
+    zeta: 1.7777379448720942
+    rb_gamma: 0.46417374432544245
+    rb_width: 0.24268541249045839
+    shunt_a: 21.767835794799307
+    rb_layer_ratio: 2.290034993699887
+    kf_d_walk_deg_s2: 0.2306212214559626
+    kf_rate_walk_deg_s: 0.549342502698711
+    duty_target_deg_s: 3.1393739220920627
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 80
-    evaluations: 80
+    budget: 240
+    evaluations: 240
     seed: 0
     optimiser: optuna TPE
-    objective: 0.303132
+    objective: 0.285337
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.303132
-      itae_ratio_to_reference_mean: 0.303132
+      objective: 0.285337
+      itae_ratio_to_reference_mean: 0.285337
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
+    starts:
+    - seed: 0
+      evaluations: 80
+      objective: 0.285337
+    - seed: 1
+      evaluations: 80
+      objective: 0.360229
+    - seed: 2
+      evaluations: 80
+      objective: 0.676864
