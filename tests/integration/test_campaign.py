@@ -223,3 +223,17 @@ def test_a_campaign_of_one_controller_has_no_ratio_and_says_so_without_warnings(
                      "--controllers", "pid-tuned"]) == 0
     captured = capsys.readouterr()
     assert "| pid-tuned | 2 | nan | nan | nan | nan | 0.0 % | 100.0 % |" in captured.out and captured.err == ""
+
+
+def test_the_default_vbac_settles_on_every_slow_gear_corner_of_train(tmp_path):
+    """train-corners (160 conditions with steering gears 10-12 deg/s and 0.25-0.3 s lag, told 20 deg/s and 0.1 s):
+    the product default limit-cycles in none of their calm twins (it did in 3 before its servo model learnt the
+    gear's lag, docs/paper-fidelity.md section 15), and no run ends in a course swing: the three cycles cost an
+    ITAE of 36,606-122,238 deg*s^2, a settled 90 deg change on the slowest gear under 10,000."""
+    out = tmp_path / "corners"
+    assert main(["campaign", "train-corners", "--out", str(out), "--quiet", "--workers", "2",
+                 "--controllers", "vbac"]) == 0
+    rows = read_final(out)
+    assert len(rows) == 160
+    assert [r["condition_index"] for r in rows if r["limit_cycle"]] == []
+    assert max(r["itae_deg_s2"] for r in rows) < 20_000.0
