@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+import warnings
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -214,8 +215,6 @@ def test_ray_gives_the_rows_of_the_local_backend(tmp_path):
 def test_a_campaign_of_one_controller_has_no_ratio_and_says_so_without_warnings(tmp_path, capsys):
     """One controller has no peer: its ratios are nan (shown as such), its wins 100 %, and numpy and
     matplotlib print nothing (they used to warn about an all-NaN slice and an empty legend)."""
-    import warnings
-
     out = tmp_path / "one"
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -126,6 +126,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         storage = optuna.storages.JournalStorage(JournalFileBackend(str(journal)))
     t0 = time.monotonic()
     studies = []
+    ran = 0  # evaluations run by this call (a resumed journal's are not), for the time left
     with Backend(backend, workers, address) as be:
         ref = _per_condition(be, spec, None, None, False, n)
         ref_itae = [r["itae_deg_s2"] for r in ref]
@@ -149,11 +150,13 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
             for j in range(len(done), share):
                 trial = study.ask(dists)
                 study.tell(trial, objective(trial.params))
+                ran += 1
                 if progress:
                     el = time.monotonic() - t0
+                    left = el / ran * (share - j - 1 + sum(shares[k + 1:]))  # as if later starts resume nothing
                     tag = f"start {k + 1}/{starts}: " if starts > 1 else ""
                     sys.stderr.write(f"\r{tag}{j + 1}/{share} evaluations x {n} conditions, best J "
-                                     f"{study.best_value:.4g}, {el:.0f} s elapsed ")
+                                     f"{study.best_value:.4g}, {el:.0f} s elapsed, ~{left:.0f} s left ")
                     sys.stderr.flush()
             studies.append((s, study))
         if progress:
