@@ -78,3 +78,52 @@ def test_starts_are_the_single_studies_of_consecutive_seeds_and_the_lowest_j_is_
     assert "starts: seed 4 J" in capsys.readouterr().out
     rec = next(iter(yaml.safe_load(out.read_text())["tuning"].values()))
     assert [p["seed"] for p in rec["starts"]] == [4, 5] and rec["evaluations"] == 4
+
+
+def test_refine_walks_down_from_the_best_start_within_the_budget_and_a_resume_replays_it(tmp_path, capsys):
+    """--refine R takes R evaluations out of --budget for Nelder-Mead from the best start's point: the starts
+    are the studies of the budget left, the result is never worse than their best and better here (the
+    simplex's first moves go downhill from a TPE point), the count stays exact, and a re-run replays the
+    journal (no new evaluation) to the same gains."""
+    from usv_mav.experiments.campaign import tuning
+
+    spec = load_campaign(small(tmp_path, n=3))
+    preset = load_preset("pid-tuned")
+    # the default budget of 500 deg per 100 s: every point of this small search is over it, so the barrier
+    # leaves the simplex nothing to accept and the start's best stands
+    capped = dict(seed=4, workers=1, progress=False, starts=2)
+    plain = tune_on_campaign(preset, spec, budget=6, **capped)
+    assert not plain.check["constraints_met"]
+    barred = tune_on_campaign(preset, spec, budget=16, refine=10, **capped)
+    assert barred.refined["improved"] is False and barred.best_params == plain.best_params
+    # no rudder budget: the simplex walks downhill
+    free = dict(seed=4, workers=1, progress=False, starts=2, max_rudder_tv_deg=None)
+    plain = tune_on_campaign(preset, spec, budget=6, **free)
+    journal = tmp_path / "r.optuna.log"
+    ref = tune_on_campaign(preset, spec, budget=16, refine=10, journal=journal, **free)
+    assert ref.per_start == plain.per_start and ref.seed == plain.seed and ref.evaluations == 16
+    assert ref.refined["from_seed"] == plain.seed and ref.refined["evaluations"] == 10
+    assert ref.best_value < 0.99 * plain.best_value and ref.refined["objective"] == float(f"{ref.best_value:.6g}")
+    assert ref.refined["improved"] and ref.check["constraints_met"]
+    assert ref.check["objective"] == pytest.approx(ref.best_value, rel=1e-5)
+    calls = []
+    real = tuning._per_condition
+    tuning._per_condition = lambda *a: calls.append(a[2]) or real(*a)
+    try:
+        again = tune_on_campaign(preset, spec, budget=16, refine=10, journal=journal, **free)
+    finally:
+        tuning._per_condition = real
+    assert again.best_params == ref.best_params and again.best_value == ref.best_value
+    assert len(calls) == 2  # the reference and the check: every trial came from the journal
+    with pytest.raises(UsageError, match="--refine = 15 with --budget = 16 and --starts = 2"):
+        tune_on_campaign(preset, spec, budget=16, seed=4, workers=1, progress=False, starts=2, refine=15)
+    out = tmp_path / "pid-ref.yaml"
+    assert main(["tune", "--campaign", str(spec.source), "--controller", "pid-tuned", "--budget", "6", "--refine",
+                 "3", "--quiet", "--out", str(out), "--workers", "1"]) == 0
+    assert "refine: Nelder-Mead from seed 0's best, 3 evaluations" in capsys.readouterr().out
+    rec = next(iter(yaml.safe_load(out.read_text())["tuning"].values()))
+    assert rec["optimiser"] == "optuna TPE + Nelder-Mead" and rec["refine"]["evaluations"] == 3
+    assert rec["evaluations"] == 6
+    assert main(["tune", "--scenario", "weak", "--refine", "3", "--budget", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--refine = 3" in err

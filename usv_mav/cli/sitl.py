@@ -112,6 +112,9 @@ def build_parser() -> OneLineParser:
                    help="multi-start count: Nelder-Mead starts on a scenario (default 4); independent TPE studies "
                         "seeded --seed, --seed + 1, ... on a --campaign, the lowest J kept (default 1); --budget "
                         "is split evenly among them")
+    t.add_argument("--refine", type=integer("--refine", 0), default=0,
+                   help="--campaign only: evaluations taken out of --budget for a Nelder-Mead refinement from the "
+                        "best start's point (default 0: none)")
     t.add_argument("--seed", type=integer("--seed"), default=0)
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")
@@ -273,6 +276,9 @@ def cmd_compare(args) -> int:
 def cmd_tune(args) -> int:
     if args.campaign:
         return _tune_campaign(args)
+    if args.refine:
+        raise UsageError(f"--refine = {args.refine}: the refinement follows a --campaign tuning's TPE starts; a "
+                         f"--scenario tuning is Nelder-Mead already (drop --refine or add --campaign)")
     scenario = load_scenario(args.scenario)
     # Start from the preset's base values, never from an earlier tuning's per_scenario entry, so the same
     # seed and budget always find the same gains whatever the file held before.
@@ -360,7 +366,7 @@ def _tune_campaign(args) -> int:
     starts = args.starts or 1
     result = campaign_tuning.tune_on_campaign(preset, spec, args.budget, args.seed, cap, True, args.backend,
                                               args.workers, args.address, args.conditions, journal, not args.quiet,
-                                              starts)
+                                              starts, args.refine)
     c = result.check
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
     print(f"tuned {preset.kind} on campaign {spec.name} ({args.conditions or spec.n_conditions} conditions, "
@@ -369,6 +375,9 @@ def _tune_campaign(args) -> int:
     if starts > 1:
         print("starts: " + ", ".join(f"seed {p['seed']} J {p['objective']:.4g}" for p in result.per_start)
               + f": seed {result.seed} kept")
+    if result.refined:
+        r = result.refined
+        print(f"refine: Nelder-Mead from seed {r['from_seed']}'s best, {r['evaluations']} evaluations: J {r['objective']:.4g}")
     print(f"check: mean ITAE / reference {c['itae_ratio_to_reference_mean']:.4g}, limit cycle in "
           f"{100 * c['limit_cycle_share']:.1f} % of conditions, over the rudder budget in "
           f"{100 * c['over_budget_share']:.1f} %: constraints {'met' if c['constraints_met'] else 'NOT MET'}")
@@ -376,10 +385,13 @@ def _tune_campaign(args) -> int:
         entry = args.entry or spec.name
         record = {"campaign": spec.name, "conditions": args.conditions or spec.n_conditions,
                   "reference": spec.reference, "budget": result.budget, "evaluations": result.evaluations,
-                  "seed": result.seed, "optimiser": "optuna TPE", "objective": float(f"{result.best_value:.6g}"),
+                  "seed": result.seed, "optimiser": "optuna TPE" + (" + Nelder-Mead" if result.refined else ""),
+                  "objective": float(f"{result.best_value:.6g}"),
                   "max_rudder_tv_deg_per_100s": cap, "no_limit_cycle": True, "check": c}
         if starts > 1:  # a single study's record stays as it was
             record["starts"] = result.per_start
+        if result.refined:
+            record["refine"] = result.refined
         tune.write_preset(args.out, preset, result, spec.name, args.name, entry=entry, record=record)
         print(f"wrote {args.out} (entry {entry}: run it as {args.out}@{entry})")
     return 0

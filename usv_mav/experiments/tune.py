@@ -41,6 +41,7 @@ class TuneResult:
     max_rudder_tv_deg: float | None = None
     no_limit_cycle: bool = False
     check: dict = field(default_factory=dict)  # constrained searches: the best point re-run, unpenalised
+    refined: dict | None = None  # campaign tuning with --refine: the local search's record
 
 
 def _to_unit(tun, value: float) -> float:
@@ -51,8 +52,8 @@ def _to_unit(tun, value: float) -> float:
 
 def _from_unit(tun, u: float) -> float:
     u = min(1.0, max(0.0, u))
-    if tun.log:
-        return math.exp(math.log(tun.lo) + u * (math.log(tun.hi) - math.log(tun.lo)))
+    if tun.log:  # clamped: exp(log) can round a hair past a bound
+        return min(tun.hi, max(tun.lo, math.exp(math.log(tun.lo) + u * (math.log(tun.hi) - math.log(tun.lo)))))
     return tun.lo + u * (tun.hi - tun.lo)
 
 

@@ -16,13 +16,14 @@ The optimiser is Optuna's TPE sampler, seeded, over the controller's declared TU
 scale where declared), with the preset's own values as trial 0 and ``--budget`` trials (objective
 evaluations: each one runs every condition, in parallel on the campaign backends). Why Optuna rather than
 scipy.optimize or our Nelder-Mead: the objective is a noisy, non-smooth mean over limit-cycle penalties in
-up to 7 dimensions, where a model-based global sampler uses a fixed budget better than a simplex that
-stalls in the first basin it finds; Optuna takes bounds and log scales as declared, is seeded, counts the
+up to 9 dimensions, where a model-based global sampler uses a fixed budget better than a simplex that
+stalls in the first basin it finds (``--refine`` then spends part of the budget on that simplex, started in
+the basin TPE found: the two do different jobs); Optuna takes bounds and log scales as declared, is seeded, counts the
 budget exactly, and keeps every trial in a journal file (``OUT.optuna.log``) that a re-run resumes.
 Trials run one after another and the parallelism is over the conditions of a trial, so the sampler sees
 the same history whatever the number of workers: the same seed, budget and spec give the same gains.
-(A resumed tuning continues from the journal, but TPE's random state is not in it: it is not bit-identical
-to an uninterrupted one.)
+(A start resumed midway continues from the journal, but TPE's random state is not in it: it is not
+bit-identical to an uninterrupted one. A start the journal holds complete is taken as it is.)
 
 A ``heldout`` campaign is refused: nothing tuned may read it.
 """
@@ -35,16 +36,19 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ...autopilot.presets import Preset
 from ...common.errors import UsageError
 from ..compare import calm_scenario, load_spec
 from ..metrics import is_limit_cycle
 from ..sim import run_inprocess
-from ..tune import PENALTY, TuneResult, _from_unit, _to_unit, cycle_penalised, duty_penalised
+from ..tune import PENALTY, TuneResult, _from_unit, _to_unit, cycle_penalised, duty_penalised, nelder_mead
 from .backends import Backend
 from .spec import CampaignSpec
 
 CHUNK = 4  # conditions per task
+REFINE_STEP = 0.1  # --refine's first simplex edge, in the unit cube of the tunables' bounds
 
 
 def refuse_heldout(spec: CampaignSpec) -> None:
@@ -101,21 +105,35 @@ def _split(budget: int, starts: int) -> list[int]:
 def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed: int = 0,
                      max_rudder_tv_deg: float | None = 500.0, no_limit_cycle: bool = True, backend: str = "local",
                      workers: int | None = None, address: str | None = None, n_conditions: int | None = None,
-                     journal: Path | None = None, progress: bool = True, starts: int = 1) -> TuneResult:
+                     journal: Path | None = None, progress: bool = True, starts: int = 1,
+                     refine: int = 0) -> TuneResult:
     """Minimise J over ``preset``'s TUNABLES with ``budget`` evaluations; returns the best gains and a check.
 
     ``max_rudder_tv_deg`` is per 100 s of run (None: no budget). ``starts`` > 1 splits the budget over that
     many independent TPE studies seeded ``seed``, ``seed + 1``, ... (each one begins at the preset's own
     values) and keeps the one with the lowest J: one study's best depends on its seed's luck (docs/comparison.md,
     "the tuner's luck"), and restarts are the plain remedy for a stochastic search. Start k with its share of
-    the budget is the single study of seed ``seed + k``, trial for trial."""
+    the budget is the single study of seed ``seed + k``, trial for trial.
+
+    ``refine`` > 0 takes that many evaluations out of the budget for a local search after the starts: Nelder-
+    Mead (usv_mav.experiments.tune.nelder_mead, the scenario tuner's) in the unit cube from the best start's
+    point, simplex edge REFINE_STEP. TPE places its last trials where its density model says, which with
+    80 trials in 9 dimensions is still far from the basin's floor (docs/comparison.md, "the tuner's luck"):
+    the global search picks the basin, the simplex walks down it. The simplex sees a broken constraint as
+    infinitely bad (its first point, the start's best, is evaluated again for that verdict), so what it
+    returns meets the constraints; it replaces the start's best only where its J is lower. Nelder-Mead is
+    deterministic, so the refinement is too; its trials are journaled as the study ``...-refine`` (with
+    their verdict) and replayed on a resume."""
     import optuna
 
     refuse_heldout(spec)
     tunables = preset.cls.tunables(preset.params)
     if not tunables:
         raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
-    shares = _split(budget, starts)
+    if refine < 0 or (refine > 0 and refine > budget - starts):
+        raise UsageError(f"--refine = {refine} with --budget = {budget} and --starts = {starts}: the refinement "
+                         f"takes its evaluations out of the budget (0 <= --refine <= --budget - --starts)")
+    shares = _split(budget - refine, starts)
     n = spec.n_conditions if n_conditions is None else min(n_conditions, spec.n_conditions)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     dists = {t.key: optuna.distributions.FloatDistribution(t.lo, t.hi, log=t.log) for t in tunables}
@@ -133,10 +151,15 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         if not all(math.isfinite(x) and x > 0 for x in ref_itae):
             raise UsageError(f"reference {spec.reference!r} gives no finite ITAE on some condition; choose another")
 
-        def objective(params: dict) -> float:
+        def evaluate(params: dict) -> tuple[float, bool]:
+            """(J, every condition within the constraints)."""
             cand = dataclasses.replace(preset, params=preset.params.replace("<tuner>", **params))
             per = _per_condition(be, spec, cand, max_rudder_tv_deg, no_limit_cycle, n)
-            return sum(r["penalised"] / x for r, x in zip(per, ref_itae)) / n
+            ok = not any(r["over_budget"] or r["limit_cycle"] or r["penalised"] >= PENALTY for r in per)
+            return sum(r["penalised"] / x for r, x in zip(per, ref_itae)) / n, ok
+
+        def objective(params: dict) -> float:
+            return evaluate(params)[0]
 
         for k, share in enumerate(shares):
             s = seed + k
@@ -163,6 +186,44 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
             print(file=sys.stderr)
         best_seed, study = min(studies, key=lambda x: (x[1].best_value, x[0]))
         best = {t.key: float(study.best_params[t.key]) for t in tunables}
+        best_value = float(study.best_value)
+        refined = None
+        if refine:
+            rstudy = optuna.create_study(study_name=f"{preset.kind}-on-{spec.name}-seed{best_seed}-refine",
+                                         storage=storage, direction="minimize", load_if_exists=True)
+            logged = [t for t in rstudy.trials if t.state == optuna.trial.TrialState.COMPLETE]
+            used = 0
+
+            def f(x) -> float:
+                """J, or infinity where a constraint is broken: an extreme barrier (Audet & Dennis 2006, "Mesh
+                adaptive direct search", SIAM J. Optim. 17(1)). The penalties that guide TPE are soft, 0.1 % over
+                the rudder budget costs 10 %, and a simplex would settle just across that edge."""
+                nonlocal used, ran
+                params = {t.key: _from_unit(t, float(u)) for t, u in zip(tunables, x)}
+                used += 1
+                if used <= len(logged):  # a resume: Nelder-Mead asks again what it asked before
+                    t = logged[used - 1]
+                    return float(t.value) if t.user_attrs["feasible"] else math.inf
+                v, ok = evaluate(params)
+                rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
+                                                           user_attrs={"feasible": ok}))
+                ran += 1
+                if progress:
+                    el = time.monotonic() - t0
+                    sys.stderr.write(f"\rrefine: {used}/{refine} evaluations x {n} conditions, J {v:.4g}, "
+                                     f"{el:.0f} s elapsed, ~{el / ran * (refine - used):.0f} s left ")
+                    sys.stderr.flush()
+                return v if ok else math.inf
+
+            x0 = np.array([_to_unit(t, best[t.key]) for t in tunables])
+            x, v, _ = nelder_mead(f, x0, refine, REFINE_STEP)
+            refined = {"from_seed": best_seed, "evaluations": used, "step": REFINE_STEP,
+                       "objective": float(f"{min(v, best_value):.6g}"), "improved": bool(v < best_value)}
+            if v < best_value:
+                best = {t.key: _from_unit(t, float(u)) for t, u in zip(tunables, x)}
+                best_value = v
+            if progress:
+                print(file=sys.stderr)
         cand = dataclasses.replace(preset, params=preset.params.replace("<check>", **best))
         per = _per_condition(be, spec, cand, max_rudder_tv_deg, True, n)
     check = {
@@ -174,5 +235,6 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     check["constraints_met"] = check["limit_cycle_share"] == 0 and check["over_budget_share"] == 0
     per_start = [{"seed": s, "evaluations": len([t for t in st.trials if t.state == optuna.trial.TrialState.COMPLETE]),
                   "objective": float(f"{st.best_value:.6g}")} for s, st in studies]
-    return TuneResult(best, float(study.best_value), sum(p["evaluations"] for p in per_start), per_start, budget,
-                      starts, best_seed, max_rudder_tv_deg, no_limit_cycle, check)
+    evaluations = sum(p["evaluations"] for p in per_start) + (refined["evaluations"] if refined else 0)
+    return TuneResult(best, best_value, evaluations, per_start, budget, starts, best_seed, max_rudder_tv_deg,
+                      no_limit_cycle, check, refined)
