@@ -89,8 +89,8 @@ def test_refine_walks_down_from_the_best_start_within_the_budget_and_a_resume_re
 
     spec = load_campaign(small(tmp_path, n=3))
     preset = load_preset("pid-tuned")
-    # the default budget of 500 deg per 100 s: every point of this small search is over it, so the barrier
-    # leaves the simplex nothing to accept and the start's best stands
+    # the default budget of 500 deg per 100 s: no point of this small search is within it, so the simplex
+    # (which ranks by violation first) finds nothing feasible to accept and the start's best stands
     capped = dict(seed=4, workers=1, progress=False, starts=2)
     plain = tune_on_campaign(preset, spec, budget=6, **capped)
     assert not plain.check["constraints_met"]

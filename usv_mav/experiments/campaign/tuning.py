@@ -68,12 +68,13 @@ def _evaluate(shared, conds: list[int]) -> list[dict]:
         else:
             p = preset
         rec = {"condition_index": ci, "itae_deg_s2": math.nan, "penalised": PENALTY, "rudder_tv_deg": math.nan,
-               "over_budget": False, "limit_cycle": False}
+               "over_budget": False, "limit_cycle": False, "tv_excess": 0.0}
         try:
             s = run_inprocess(scen, p, replay=False).summary
             cap = cap_per_100s * s["duration_s"] / 100.0 if cap_per_100s else None
             itae, over = duty_penalised(s, cap)
-            rec.update(itae_deg_s2=s["itae_deg_s2"], rudder_tv_deg=s["rudder_tv_deg"], over_budget=over)
+            rec.update(itae_deg_s2=s["itae_deg_s2"], rudder_tv_deg=s["rudder_tv_deg"], over_budget=over,
+                       tv_excess=max(0.0, s["rudder_tv_deg"] / cap - 1.0) if over else 0.0)
             if no_limit_cycle and not over and math.isfinite(itae):
                 calm = run_inprocess(calm_scenario(scen), p, replay=False).summary
                 rec["limit_cycle"] = is_limit_cycle(calm)
@@ -119,9 +120,10 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     Mead (usv_mav.experiments.tune.nelder_mead, the scenario tuner's) in the unit cube from the best start's
     point, simplex edge REFINE_STEP. TPE places its last trials where its density model says, which with
     80 trials in 9 dimensions is still far from the basin's floor (docs/comparison.md, "the tuner's luck"):
-    the global search picks the basin, the simplex walks down it. The simplex sees a broken constraint as
-    infinitely bad (its first point, the start's best, is evaluated again for that verdict), so what it
-    returns meets the constraints; it replaces the start's best only where its J is lower. Nelder-Mead is
+    the global search picks the basin, the simplex walks down it. The simplex ranks points by Deb's feasibility rules
+    (its first point, the start's best, is evaluated again for that verdict), so what it returns meets the
+    constraints wherever it found a point that does; it replaces the start's best only with a feasible
+    point of lower J. Nelder-Mead is
     deterministic, so the refinement is too; its trials are journaled as the study ``...-refine`` (with
     their verdict) and replayed on a resume."""
     import optuna
@@ -151,12 +153,13 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         if not all(math.isfinite(x) and x > 0 for x in ref_itae):
             raise UsageError(f"reference {spec.reference!r} gives no finite ITAE on some condition; choose another")
 
-        def evaluate(params: dict) -> tuple[float, bool]:
-            """(J, every condition within the constraints)."""
+        def evaluate(params: dict) -> tuple[float, float]:
+            """(J, violation): the violation sums, over the conditions, the relative excess over the rudder
+            budget, 1 per calm-water limit cycle and 1 per blow-up; 0 where every constraint holds."""
             cand = dataclasses.replace(preset, params=preset.params.replace("<tuner>", **params))
             per = _per_condition(be, spec, cand, max_rudder_tv_deg, no_limit_cycle, n)
-            ok = not any(r["over_budget"] or r["limit_cycle"] or r["penalised"] >= PENALTY for r in per)
-            return sum(r["penalised"] / x for r, x in zip(per, ref_itae)) / n, ok
+            viol = sum(r["tv_excess"] + r["limit_cycle"] + (r["penalised"] >= PENALTY) for r in per)
+            return sum(r["penalised"] / x for r, x in zip(per, ref_itae)) / n, float(viol)
 
         def objective(params: dict) -> float:
             return evaluate(params)[0]
@@ -195,31 +198,36 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
             used = 0
 
             def f(x) -> float:
-                """J, or infinity where a constraint is broken: an extreme barrier (Audet & Dennis 2006, "Mesh
-                adaptive direct search", SIAM J. Optim. 17(1)). The penalties that guide TPE are soft, 0.1 % over
-                the rudder budget costs 10 %, and a simplex would settle just across that edge."""
+                """J where every constraint holds, else PENALTY + the violation: Deb's feasibility rules (Deb
+                2000, "An efficient constraint handling method for genetic algorithms", Comput. Methods Appl.
+                Mech. Engrg. 186) as one number: a feasible point beats an infeasible one, of two infeasible
+                points the smaller violation wins. The penalties that guide TPE are soft (0.1 % over the rudder
+                budget costs 10 %) and a simplex would settle just across that edge; from a start that is a
+                little over, the simplex first walks back inside."""
                 nonlocal used, ran
                 params = {t.key: _from_unit(t, float(u)) for t, u in zip(tunables, x)}
                 used += 1
                 if used <= len(logged):  # a resume: Nelder-Mead asks again what it asked before
                     t = logged[used - 1]
-                    return float(t.value) if t.user_attrs["feasible"] else math.inf
-                v, ok = evaluate(params)
+                    viol = float(t.user_attrs["violation"])
+                    return float(t.value) if viol == 0.0 else PENALTY + viol
+                v, viol = evaluate(params)
                 rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
-                                                           user_attrs={"feasible": ok}))
+                                                           user_attrs={"violation": viol}))
                 ran += 1
                 if progress:
                     el = time.monotonic() - t0
                     sys.stderr.write(f"\rrefine: {used}/{refine} evaluations x {n} conditions, J {v:.4g}, "
                                      f"{el:.0f} s elapsed, ~{el / ran * (refine - used):.0f} s left ")
                     sys.stderr.flush()
-                return v if ok else math.inf
+                return v if viol == 0.0 else PENALTY + viol
 
             x0 = np.array([_to_unit(t, best[t.key]) for t in tunables])
             x, v, _ = nelder_mead(f, x0, refine, REFINE_STEP)
+            improved = v < min(best_value, PENALTY)  # a feasible point, lower than the start's best
             refined = {"from_seed": best_seed, "evaluations": used, "step": REFINE_STEP,
-                       "objective": float(f"{min(v, best_value):.6g}"), "improved": bool(v < best_value)}
-            if v < best_value:
+                       "objective": float(f"{v if improved else best_value:.6g}"), "improved": bool(improved)}
+            if improved:
                 best = {t.key: _from_unit(t, float(u)) for t, u in zip(tunables, x)}
                 best_value = v
             if progress:
