@@ -127,3 +127,14 @@ def test_refine_walks_down_from_the_best_start_within_the_budget_and_a_resume_re
     assert main(["tune", "--scenario", "weak", "--refine", "3", "--budget", "2", "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--refine = 3" in err
+
+
+def test_the_last_pick_follows_debs_rules():
+    """Feasible beats infeasible whatever the J; between two feasible points the lower J."""
+    from usv_mav.experiments.campaign.tuning import refined_wins
+    from usv_mav.experiments.tune import PENALTY
+
+    assert refined_wins(1.233, 1.196, 0.047)              # the start is over the budget: the feasible one wins
+    assert not refined_wins(1.233, 1.196, 0.0)            # both feasible: the lower J
+    assert refined_wins(1.1, 1.196, 0.0)
+    assert not refined_wins(PENALTY + 0.01, 1.196, 0.047)  # nothing feasible found: the start stands

@@ -377,7 +377,8 @@ def _tune_campaign(args) -> int:
               + f": seed {result.seed} kept")
     if result.refined:
         r = result.refined
-        print(f"refine: Nelder-Mead from seed {r['from_seed']}'s best, {r['evaluations']} evaluations: J {r['objective']:.4g}")
+        print(f"refine: Nelder-Mead from seed {r['from_seed']}'s best, {r['evaluations']} evaluations: "
+              f"J {r['objective']:.6g}" + ("" if r["improved"] else " (no feasible point lower: the start's kept)"))
     print(f"check: mean ITAE / reference {c['itae_ratio_to_reference_mean']:.4g}, limit cycle in "
           f"{100 * c['limit_cycle_share']:.1f} % of conditions, over the rudder budget in "
           f"{100 * c['over_budget_share']:.1f} %: constraints {'met' if c['constraints_met'] else 'NOT MET'}")

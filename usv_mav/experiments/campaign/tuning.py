@@ -95,6 +95,13 @@ def _per_condition(be: Backend, spec, preset, cap, no_lc, n: int) -> list[dict]:
     return [r for chunk in got for r in chunk]
 
 
+def refined_wins(refined: float, start_j: float, start_violation: float) -> bool:
+    """Deb's feasibility rules for the last pick: the refinement's best (``refined``, PENALTY + violation
+    where it is infeasible) replaces the start's best (J ``start_j``, ``start_violation``) where it is
+    feasible and the start is not, or both are and it is lower."""
+    return refined < PENALTY and (start_violation > 0.0 or refined < start_j)
+
+
 def _split(budget: int, starts: int) -> list[int]:
     """``budget`` evaluations in all over ``starts`` independent studies, as evenly as they go."""
     if starts < 1 or budget < starts:
@@ -122,8 +129,8 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     80 trials in 9 dimensions is still far from the basin's floor (docs/comparison.md, "the tuner's luck"):
     the global search picks the basin, the simplex walks down it. The simplex ranks points by Deb's feasibility rules
     (its first point, the start's best, is evaluated again for that verdict), so what it returns meets the
-    constraints wherever it found a point that does; it replaces the start's best only with a feasible
-    point of lower J. Nelder-Mead is
+    constraints wherever it found a point that does; by the same rules it replaces the start's best with
+    its own where that is feasible and the start's is not, or both are and its J is lower. Nelder-Mead is
     deterministic, so the refinement is too; its trials are journaled as the study ``...-refine`` (with
     their verdict) and replayed on a resume."""
     import optuna
@@ -196,6 +203,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                                          storage=storage, direction="minimize", load_if_exists=True)
             logged = [t for t in rstudy.trials if t.state == optuna.trial.TrialState.COMPLETE]
             used = 0
+            start_violation = [0.0]  # the start's best, as the simplex's first point finds it
 
             def f(x) -> float:
                 """J where every constraint holds, else PENALTY + the violation: Deb's feasibility rules (Deb
@@ -210,8 +218,12 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                 if used <= len(logged):  # a resume: Nelder-Mead asks again what it asked before
                     t = logged[used - 1]
                     viol = float(t.user_attrs["violation"])
+                    if used == 1:
+                        start_violation[0] = viol
                     return float(t.value) if viol == 0.0 else PENALTY + viol
                 v, viol = evaluate(params)
+                if used == 1:
+                    start_violation[0] = viol
                 rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
                                                            user_attrs={"violation": viol}))
                 ran += 1
@@ -224,7 +236,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
 
             x0 = np.array([_to_unit(t, best[t.key]) for t in tunables])
             x, v, _ = nelder_mead(f, x0, refine, REFINE_STEP)
-            improved = v < min(best_value, PENALTY)  # a feasible point, lower than the start's best
+            improved = refined_wins(v, best_value, start_violation[0])
             refined = {"from_seed": best_seed, "evaluations": used, "step": REFINE_STEP,
                        "objective": float(f"{v if improved else best_value:.6g}"), "improved": bool(improved)}
             if improved:
