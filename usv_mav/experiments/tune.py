@@ -328,7 +328,8 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
     doc = {}
     if merge and path.is_file():
         doc = yaml.safe_load(path.read_text()) or {}
-    how = (f"on campaign {record['campaign']} (Optuna TPE on the mean ITAE relative to {record['reference']})"
+    how = (f"on campaign {record['campaign']} ({record.get('optimiser', 'optuna TPE')} on the mean ITAE relative "
+           f"to {record['reference']})"
            if record is not None and "campaign" in record else "(seeded multi-start Nelder-Mead on ITAE)")
     doc.setdefault("description", f"{name or path.stem}: {preset.kind} tuned by usv-sitl tune {how}.")
     doc["kind"] = preset.kind
