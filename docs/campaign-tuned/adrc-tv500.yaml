@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'adrc-tv500: adrc tuned by usv-sitl tune on campaign train (Optuna TPE
-  on the mean ITAE relative to cascade).'
+description: 'adrc-tv500: adrc tuned by usv-sitl tune on campaign train (optuna TPE
+  + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: adrc
 params:
   wo_rad_s: 8.0
@@ -10,24 +10,24 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wo_rad_s: 1.5481790732366572
-    wc_rad_s: 1.4818768154579862
-    b0_scale: 1.3604770778382451
+    wo_rad_s: 1.6712189321648716
+    wc_rad_s: 1.4756584838115137
+    b0_scale: 1.3320759357663643
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 1
-    optimiser: optuna TPE
-    objective: 0.548157
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.503435
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.548157
-      itae_ratio_to_reference_mean: 0.548157
+      objective: 0.503435
+      itae_ratio_to_reference_mean: 0.503435
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -41,3 +41,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.691886
+    refine:
+      from_seed: 1
+      evaluations: 80
+      step: 0.1
+      objective: 0.503435
+      improved: true

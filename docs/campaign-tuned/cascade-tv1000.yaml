@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'cascade-tv1000: cascade tuned by usv-sitl tune on campaign train (Optuna
-  TPE on the mean ITAE relative to cascade).'
+description: 'cascade-tv1000: cascade tuned by usv-sitl tune on campaign train (optuna
+  TPE + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: cascade
 params:
   ang_p: 2.0
@@ -18,30 +18,30 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 3.4859141455594775
-    acc_max_deg_s2: 4.618233804336279
-    rat_ff: 1.5964482488127039
-    rat_p: 3.301433199918987
-    rat_i: 0.04318867190013859
-    rat_d: 0.09795475086146586
+    ang_p: 3.3615002348736427
+    acc_max_deg_s2: 3.939788978701238
+    rat_ff: 2.355439332901499
+    rat_p: 3.292350291979169
+    rat_i: 0.15265062654332154
+    rat_d: 0.033451453283544375
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 2
-    optimiser: optuna TPE
-    objective: 0.270657
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.229949
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.270657
-      itae_ratio_to_reference_mean: 0.241552
+      objective: 0.229949
+      itae_ratio_to_reference_mean: 0.229949
       limit_cycle_share: 0.0
-      over_budget_share: 0.025
-      constraints_met: false
+      over_budget_share: 0.0
+      constraints_met: true
     starts:
     - seed: 0
       evaluations: 80
@@ -52,3 +52,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.270657
+    refine:
+      from_seed: 2
+      evaluations: 80
+      step: 0.1
+      objective: 0.229949
+      improved: true

@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'cascade-tv250: cascade tuned by usv-sitl tune on campaign train (Optuna
-  TPE on the mean ITAE relative to cascade).'
+description: 'cascade-tv250: cascade tuned by usv-sitl tune on campaign train (optuna
+  TPE + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: cascade
 params:
   ang_p: 2.0
@@ -18,27 +18,27 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 2.034468177209631
-    acc_max_deg_s2: 4.086139440177602
-    rat_ff: 1.204537942331273
-    rat_p: 0.10791513737738688
-    rat_i: 0.1552141921804127
-    rat_d: 0.0025201748329303406
+    ang_p: 2.8853084011630923
+    acc_max_deg_s2: 3.957628173525155
+    rat_ff: 1.4546111928281171
+    rat_p: 0.10828070625121561
+    rat_i: 0.08173990947165438
+    rat_d: 0.0040843277496431666
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 2
-    optimiser: optuna TPE
-    objective: 0.78714
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.709808
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 0.78714
-      itae_ratio_to_reference_mean: 0.78714
+      objective: 0.709808
+      itae_ratio_to_reference_mean: 0.709808
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -52,3 +52,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.78714
+    refine:
+      from_seed: 2
+      evaluations: 80
+      step: 0.1
+      objective: 0.709808
+      improved: true

@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'cascade-tv500: cascade tuned by usv-sitl tune on campaign train (Optuna
-  TPE on the mean ITAE relative to cascade).'
+description: 'cascade-tv500: cascade tuned by usv-sitl tune on campaign train (optuna
+  TPE + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: cascade
 params:
   ang_p: 2.0
@@ -18,30 +18,30 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 15.018659525697977
-    acc_max_deg_s2: 42.55387625313776
-    rat_ff: 0.35416360767369426
-    rat_p: 0.32370765953275427
-    rat_i: 0.15939973261762164
-    rat_d: 0.003447031074372456
+    ang_p: 8.426210551074172
+    acc_max_deg_s2: 17.565635248649677
+    rat_ff: 0.5732864314937277
+    rat_p: 0.6057770591280738
+    rat_i: 0.08214281754879907
+    rat_d: 0.002598878910606301
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 0
-    optimiser: optuna TPE
-    objective: 0.420125
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.377673
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.420125
-      itae_ratio_to_reference_mean: 0.418319
+      objective: 0.377673
+      itae_ratio_to_reference_mean: 0.377673
       limit_cycle_share: 0.0
-      over_budget_share: 0.025
-      constraints_met: false
+      over_budget_share: 0.0
+      constraints_met: true
     starts:
     - seed: 0
       evaluations: 80
@@ -52,3 +52,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.482554
+    refine:
+      from_seed: 0
+      evaluations: 80
+      step: 0.1
+      objective: 0.377673
+      improved: true

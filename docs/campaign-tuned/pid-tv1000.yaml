@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'pid-tv1000: pid tuned by usv-sitl tune on campaign train (Optuna TPE
-  on the mean ITAE relative to cascade).'
+description: 'pid-tv1000: pid tuned by usv-sitl tune on campaign train (optuna TPE
+  + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: pid
 params:
   kp: 0.7939
@@ -10,24 +10,24 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    kp: 3.208373707103083
-    ki: 0.2272418246685893
-    kd: 2.332830982758134
+    kp: 3.3369457728568057
+    ki: 0.5949029061042319
+    kd: 2.3503320499786686
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 1
-    optimiser: optuna TPE
-    objective: 0.300919
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.282964
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.300919
-      itae_ratio_to_reference_mean: 0.300919
+      objective: 0.282964
+      itae_ratio_to_reference_mean: 0.282964
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -41,3 +41,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.307679
+    refine:
+      from_seed: 1
+      evaluations: 80
+      step: 0.1
+      objective: 0.282964
+      improved: true

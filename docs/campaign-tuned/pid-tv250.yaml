@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'pid-tv250: pid tuned by usv-sitl tune on campaign train (Optuna TPE
-  on the mean ITAE relative to cascade).'
+description: 'pid-tv250: pid tuned by usv-sitl tune on campaign train (optuna TPE
+  + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: pid
 params:
   kp: 0.7939
@@ -10,24 +10,24 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    kp: 0.7443114442988751
-    ki: 0.1177683206010592
-    kd: 0.08896084388749045
+    kp: 0.7936006395109436
+    ki: 0.09900028481290711
+    kd: 0.06032017513481396
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 2
-    optimiser: optuna TPE
-    objective: 0.846789
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.820223
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 0.846789
-      itae_ratio_to_reference_mean: 0.846789
+      objective: 0.820223
+      itae_ratio_to_reference_mean: 0.820223
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -41,3 +41,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.846789
+    refine:
+      from_seed: 2
+      evaluations: 80
+      step: 0.1
+      objective: 0.820223
+      improved: true

@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'vbac-tv1000: vbac tuned by usv-sitl tune on campaign train (Optuna TPE
-  on the mean ITAE relative to cascade).'
+description: 'vbac-tv1000: vbac tuned by usv-sitl tune on campaign train (optuna TPE
+  + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: vbac
 params:
   zeta: 0.707
@@ -57,30 +57,30 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.49999999999999994
-    zeta: 0.707
-    rb_gamma: 0.19999999999999998
-    rb_width: 0.005000000000000002
-    shunt_a: 19.999999999999996
-    rb_layer_ratio: 0.30000000000000004
-    kf_d_walk_deg_s2: 2.5
-    kf_rate_walk_deg_s: 0.49999999999999994
-    duty_target_deg_s: 4.999999999999998
+    wn_max_rad_s: 0.5632469111120508
+    zeta: 0.7443474465127706
+    rb_gamma: 0.30930652687093757
+    rb_width: 0.002124241220549893
+    shunt_a: 20.63311811699865
+    rb_layer_ratio: 0.4088234919195739
+    kf_d_walk_deg_s2: 2.213514922625194
+    kf_rate_walk_deg_s: 0.37082400683719363
+    duty_target_deg_s: 7.277685277980312
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 0
-    optimiser: optuna TPE
-    objective: 0.206954
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.170889
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.206954
-      itae_ratio_to_reference_mean: 0.206954
+      objective: 0.170889
+      itae_ratio_to_reference_mean: 0.170889
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -94,3 +94,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.206954
+    refine:
+      from_seed: 0
+      evaluations: 80
+      step: 0.1
+      objective: 0.170889
+      improved: true

@@ -1,6 +1,6 @@
 # Written by usv-sitl tune (per_scenario and tuning); edit description and params by hand.
-description: 'vbac-tv500: vbac tuned by usv-sitl tune on campaign train (Optuna TPE
-  on the mean ITAE relative to cascade).'
+description: 'vbac-tv500: vbac tuned by usv-sitl tune on campaign train (optuna TPE
+  + Nelder-Mead on the mean ITAE relative to cascade).'
 kind: vbac
 params:
   zeta: 0.707
@@ -57,30 +57,30 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 1.228188674840428
-    zeta: 1.7777379448720942
-    rb_gamma: 0.46417374432544245
-    rb_width: 0.24268541249045839
-    shunt_a: 21.767835794799307
-    rb_layer_ratio: 2.290034993699887
-    kf_d_walk_deg_s2: 0.2306212214559626
-    kf_rate_walk_deg_s: 0.549342502698711
-    duty_target_deg_s: 3.1393739220920627
+    wn_max_rad_s: 1.167279800283646
+    zeta: 1.6372729878069439
+    rb_gamma: 0.45251786486048684
+    rb_width: 0.16619687745139372
+    shunt_a: 21.16567635332617
+    rb_layer_ratio: 2.2393057925956423
+    kf_d_walk_deg_s2: 0.45580168848551517
+    kf_rate_walk_deg_s: 0.5454011205413061
+    duty_target_deg_s: 3.0150034682351565
 tuning:
   train:
     campaign: train
     conditions: 40
     reference: cascade
-    budget: 240
-    evaluations: 240
+    budget: 320
+    evaluations: 320
     seed: 0
-    optimiser: optuna TPE
-    objective: 0.285337
+    optimiser: optuna TPE + Nelder-Mead
+    objective: 0.27365
     max_rudder_tv_deg_per_100s: 500.0
     no_limit_cycle: true
     check:
-      objective: 0.285337
-      itae_ratio_to_reference_mean: 0.285337
+      objective: 0.27365
+      itae_ratio_to_reference_mean: 0.27365
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -94,3 +94,9 @@ tuning:
     - seed: 2
       evaluations: 80
       objective: 0.676864
+    refine:
+      from_seed: 0
+      evaluations: 80
+      step: 0.1
+      objective: 0.27365
+      improved: true
