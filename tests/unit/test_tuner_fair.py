@@ -114,3 +114,27 @@ def test_vbac_tunes_what_reaches_its_rudder_and_as_many_as_before_plus_the_gover
     # the default's own values lie inside the bounds, so the tuner's trial 0 is the preset itself
     for t in cls.tunables(boat):
         assert t.lo <= boat.edge[t.key] <= t.hi, t.key
+
+
+def test_the_bundled_campaign_sets_were_tuned_by_one_procedure_for_every_kind():
+    """docs/campaign-tuned: at each rudder budget, the four kinds share the campaign, the conditions, the
+    reference, the evaluation budget, the starts and their seeds, and the refinement; every kept set met the
+    constraints on its conditions; the record's evaluations add up."""
+    folder = ROOT / "docs" / "campaign-tuned"
+    for budget in (250, 500, 1000):
+        recs = {}
+        for kind in ("pid", "cascade", "adrc", "vbac"):
+            doc = yaml.safe_load((folder / f"{kind}-tv{budget}.yaml").read_text())
+            assert doc["kind"] == kind
+            rec = doc["tuning"]["train"]
+            assert rec["max_rudder_tv_deg_per_100s"] == budget and rec["no_limit_cycle"] is True
+            assert rec["check"]["constraints_met"], (kind, budget)
+            spent = sum(s["evaluations"] for s in rec["starts"]) + rec.get("refine", {}).get("evaluations", 0)
+            assert spent == rec["evaluations"] <= rec["budget"]
+            base = load_preset("vbac" if kind == "vbac" else f"{kind}-tuned")  # the preset each kind starts from
+            assert set(doc["per_scenario"]["train"]) == {t.key for t in base.cls.tunables(base.params)}
+            recs[kind] = rec
+        shared = {k: {r[k] if k != "starts" else tuple(s["seed"] for s in r[k]) for r in recs.values()}
+                  for k in ("campaign", "conditions", "reference", "budget", "starts", "optimiser")}
+        assert all(len(v) == 1 for v in shared.values()), (budget, shared)
+        assert len({(r["refine"]["evaluations"], r["refine"]["step"]) for r in recs.values()}) == 1
