@@ -138,3 +138,44 @@ def test_the_last_pick_follows_debs_rules():
     assert not refined_wins(1.233, 1.196, 0.0)            # both feasible: the lower J
     assert refined_wins(1.1, 1.196, 0.0)
     assert not refined_wins(PENALTY + 0.01, 1.196, 0.047)  # nothing feasible found: the start stands
+
+
+def test_validate_counts_calm_cycles_in_the_next_train_conditions_and_keeps_the_starts_best_if_more_robust(
+        tmp_path, monkeypatch, capsys):
+    """--validate N runs the kept gains' calm twins in train conditions n .. n + N - 1 (after the n tuned on,
+    past the spec's own count) and counts the limit cycles as metrics.is_limit_cycle does; where the
+    refinement's point cycles in more of them than the starts' best, the starts' best is kept."""
+    from usv_mav.experiments import metrics
+    from usv_mav.experiments.campaign import tuning
+    from usv_mav.experiments.campaign.backends import Backend
+    from usv_mav.experiments.compare import calm_scenario
+    from usv_mav.experiments.sim import run_inprocess
+
+    spec = load_campaign(small(tmp_path, n=3))
+    paper = load_preset("vbac-paper")  # the printed design: it limit-cycles in some calm twins
+    direct = [metrics.is_limit_cycle(run_inprocess(calm_scenario(spec.scenario(spec.condition(i))), paper,
+                                                   replay=False).summary) for i in range(3, 9)]
+    with Backend("local", 2, None) as be:
+        assert tuning._validation_cycles(be, spec, paper, 3, 6) == sum(direct) > 0
+    preset = load_preset("pid-tuned")
+    free = dict(seed=4, workers=1, progress=False, starts=2, max_rudder_tv_deg=None)
+    plain = tune_on_campaign(preset, spec, budget=6, **free)
+    ref = tune_on_campaign(preset, spec, budget=16, refine=10, **free)
+    ok = tune_on_campaign(preset, spec, budget=16, refine=10, validate=4, **free)
+    assert ok.validated["first_condition"] == 3 and ok.validated["conditions"] == 4
+    if ok.validated["limit_cycles"] == 0:  # the refined point passed: kept, checked first and alone
+        assert ok.best_params == ref.best_params and ok.validated["checked"] == 1
+    # a refined point that cycles more than the starts' best gives way to it
+    real = tuning._validation_cycles
+    monkeypatch.setattr(tuning, "_validation_cycles",
+                        lambda be, s, p, first, count: 0 if p.params.edge["kp"] == plain.best_params["kp"] else 2)
+    back = tune_on_campaign(preset, spec, budget=16, refine=10, validate=4, **free)
+    assert back.best_params == plain.best_params and back.best_value == plain.best_value
+    assert back.validated == {"first_condition": 3, "conditions": 4, "checked": 2, "kept_rank": 1,
+                              "limit_cycles": 0, "objective": float(f"{plain.best_value:.6g}")}
+    assert back.refined["kept"] is False and back.check["objective"] == pytest.approx(plain.best_value, rel=1e-5)
+    monkeypatch.setattr(tuning, "_validation_cycles", real)
+    with pytest.raises(UsageError, match="--validate = -1"):
+        tune_on_campaign(preset, spec, budget=6, validate=-1, **free)
+    assert main(["tune", "--scenario", "weak", "--validate", "3", "--budget", "2", "--quiet"]) == 2
+    assert "--validate = 3" in capsys.readouterr().err

@@ -115,6 +115,9 @@ def build_parser() -> OneLineParser:
     t.add_argument("--refine", type=integer("--refine", 0), default=0,
                    help="--campaign only: evaluations taken out of --budget for a Nelder-Mead refinement from the "
                         "best start's point (default 0: none)")
+    t.add_argument("--validate", type=integer("--validate", 0), default=0,
+                   help="--campaign only: check the kept gains in the calm twins of this many further train "
+                        "conditions and fall back to the refinement's next-best where they limit-cycle (default 0)")
     t.add_argument("--seed", type=integer("--seed"), default=0)
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")
@@ -276,6 +279,9 @@ def cmd_compare(args) -> int:
 def cmd_tune(args) -> int:
     if args.campaign:
         return _tune_campaign(args)
+    if args.validate:
+        raise UsageError(f"--validate = {args.validate}: the validation follows a --campaign tuning (add "
+                         f"--campaign)")
     if args.refine:
         raise UsageError(f"--refine = {args.refine}: the refinement follows a --campaign tuning's TPE starts; a "
                          f"--scenario tuning is Nelder-Mead already (drop --refine or add --campaign)")
@@ -366,7 +372,7 @@ def _tune_campaign(args) -> int:
     starts = args.starts or 1
     result = campaign_tuning.tune_on_campaign(preset, spec, args.budget, args.seed, cap, True, args.backend,
                                               args.workers, args.address, args.conditions, journal, not args.quiet,
-                                              starts, args.refine)
+                                              starts, args.refine, args.validate)
     c = result.check
     gains = ", ".join(f"{k} = {v:.6g}" for k, v in result.best_params.items())
     print(f"tuned {preset.kind} on campaign {spec.name} ({args.conditions or spec.n_conditions} conditions, "
@@ -378,7 +384,13 @@ def _tune_campaign(args) -> int:
     if result.refined:
         r = result.refined
         print(f"refine: Nelder-Mead from seed {r['from_seed']}'s best, {r['evaluations']} evaluations: "
-              f"J {r['objective']:.6g}" + ("" if r["improved"] else " (no feasible point lower: the start's kept)"))
+              f"J {r['objective']:.6g}" + ("" if r["improved"] else " (no feasible point lower: the start's kept)")
+              + (" (not kept: see the validation)" if r.get("kept") is False else ""))
+    if result.validated:
+        v = result.validated
+        print(f"validate: kept candidate {v['kept_rank'] + 1} of {v['checked']} checked (J {v['objective']:.6g}), "
+              f"{v['limit_cycles']} limit cycles in train conditions {v['first_condition']}-"
+              f"{v['first_condition'] + v['conditions'] - 1}")
     print(f"check: mean ITAE / reference {c['itae_ratio_to_reference_mean']:.4g}, limit cycle in "
           f"{100 * c['limit_cycle_share']:.1f} % of conditions, over the rudder budget in "
           f"{100 * c['over_budget_share']:.1f} %: constraints {'met' if c['constraints_met'] else 'NOT MET'}")
@@ -393,6 +405,8 @@ def _tune_campaign(args) -> int:
             record["starts"] = result.per_start
         if result.refined:
             record["refine"] = result.refined
+        if result.validated:
+            record["validate"] = result.validated
         tune.write_preset(args.out, preset, result, spec.name, args.name, entry=entry, record=record)
         print(f"wrote {args.out} (entry {entry}: run it as {args.out}@{entry})")
     return 0

@@ -42,6 +42,7 @@ class TuneResult:
     no_limit_cycle: bool = False
     check: dict = field(default_factory=dict)  # constrained searches: the best point re-run, unpenalised
     refined: dict | None = None  # campaign tuning with --refine: the local search's record
+    validated: dict | None = None  # campaign tuning with --validate: the further conditions' verdict
 
 
 def _to_unit(tun, value: float) -> float:

@@ -86,6 +86,28 @@ def _evaluate(shared, conds: list[int]) -> list[dict]:
     return out
 
 
+def _calm_cycles(shared, conds: list[int]) -> list[dict]:
+    """Per condition: does the candidate limit-cycle in the condition's calm twin (metrics.is_limit_cycle)?
+    A run that blows up counts as a cycle."""
+    spec, preset = shared
+    out = []
+    for ci in conds:
+        try:
+            lc = is_limit_cycle(run_inprocess(calm_scenario(spec.scenario(spec.condition(ci))), preset,
+                                              replay=False).summary)
+        except (ArithmeticError, ValueError):
+            lc = True
+        out.append({"condition_index": ci, "limit_cycle": bool(lc)})
+    return out
+
+
+def _validation_cycles(be: Backend, spec, preset, first: int, count: int) -> int:
+    """How many of the train stream's conditions first .. first + count - 1 ``preset`` limit-cycles in."""
+    chunks = [list(range(i, min(first + count, i + CHUNK))) for i in range(first, first + count, CHUNK)]
+    return sum(r["limit_cycle"] for item in be.imap(_calm_cycles, (spec, preset), chunks) if item is not None
+               for r in item[1])
+
+
 def _per_condition(be: Backend, spec, preset, cap, no_lc, n: int) -> list[dict]:
     chunks = [list(range(i, min(n, i + CHUNK))) for i in range(0, n, CHUNK)]
     got: list = [None] * len(chunks)
@@ -114,7 +136,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                      max_rudder_tv_deg: float | None = 500.0, no_limit_cycle: bool = True, backend: str = "local",
                      workers: int | None = None, address: str | None = None, n_conditions: int | None = None,
                      journal: Path | None = None, progress: bool = True, starts: int = 1,
-                     refine: int = 0) -> TuneResult:
+                     refine: int = 0, validate: int = 0) -> TuneResult:
     """Minimise J over ``preset``'s TUNABLES with ``budget`` evaluations; returns the best gains and a check.
 
     ``max_rudder_tv_deg`` is per 100 s of run (None: no budget). ``starts`` > 1 splits the budget over that
@@ -132,13 +154,23 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     constraints wherever it found a point that does; by the same rules it replaces the start's best with
     its own where that is feasible and the start's is not, or both are and its J is lower. Nelder-Mead is
     deterministic, so the refinement is too; its trials are journaled as the study ``...-refine`` (with
-    their verdict) and replayed on a resume."""
+    their verdict) and replayed on a resume.
+
+    ``validate`` > 0 checks the kept point in the calm twins of the train stream's next ``validate``
+    conditions (indices n .. n + validate - 1, after the n tuned on; the stream goes on past the spec's own
+    count, still disjoint from heldout by construction). The calm-water rule inside the objective sees only
+    n conditions, and a local search walks to the edge of what those allow: where the refinement's point
+    limit-cycles in more of them than the starts' best, the starts' best is kept (the refinement is accepted
+    only if it is no less robust; its neighbours are no remedy, they share its edge). Only the calm runs, so a candidate costs a fraction of the
+    tuning."""
     import optuna
 
     refuse_heldout(spec)
     tunables = preset.cls.tunables(preset.params)
     if not tunables:
         raise UsageError(f"controller kind {preset.kind!r} declares no tunable parameters")
+    if validate < 0:
+        raise UsageError(f"--validate = {validate}: a number of further train conditions, 0 (none) or more")
     if refine < 0 or (refine > 0 and refine > budget - starts):
         raise UsageError(f"--refine = {refine} with --budget = {budget} and --starts = {starts}: the refinement "
                          f"takes its evaluations out of the budget (0 <= --refine <= --budget - --starts)")
@@ -197,6 +229,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         best_seed, study = min(studies, key=lambda x: (x[1].best_value, x[0]))
         best = {t.key: float(study.best_params[t.key]) for t in tunables}
         best_value = float(study.best_value)
+        start_pick = (best_value, dict(best))
         refined = None
         if refine:
             rstudy = optuna.create_study(study_name=f"{preset.kind}-on-{spec.name}-seed{best_seed}-refine",
@@ -244,6 +277,25 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                 best_value = v
             if progress:
                 print(file=sys.stderr)
+        validated = None
+        if validate:
+            # The kept point, then (where the refinement replaced it) the starts' best.
+            cands = [(best_value, best)] + ([start_pick] if refined and refined["improved"] else [])
+            tried = []
+            for rank, (j, params) in enumerate(cands):
+                cyc = _validation_cycles(be, spec, dataclasses.replace(
+                    preset, params=preset.params.replace("<validate>", **params)), n, validate)
+                tried.append((cyc, rank, j, params))
+                if progress:
+                    sys.stderr.write(f"validate: candidate {rank + 1} (J {j:.4g}) limit-cycles in {cyc} of "
+                                     f"{validate} further train conditions\n")
+                if cyc == 0:
+                    break
+            cyc, rank, best_value, best = min(tried, key=lambda x: (x[0], x[1]))
+            if rank:
+                refined["kept"] = False
+            validated = {"first_condition": n, "conditions": validate, "checked": len(tried), "kept_rank": rank,
+                         "limit_cycles": cyc, "objective": float(f"{best_value:.6g}")}
         cand = dataclasses.replace(preset, params=preset.params.replace("<check>", **best))
         per = _per_condition(be, spec, cand, max_rudder_tv_deg, True, n)
     check = {
@@ -257,4 +309,4 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                   "objective": float(f"{st.best_value:.6g}")} for s, st in studies]
     evaluations = sum(p["evaluations"] for p in per_start) + (refined["evaluations"] if refined else 0)
     return TuneResult(best, best_value, evaluations, per_start, budget, starts, best_seed, max_rudder_tv_deg,
-                      no_limit_cycle, check, refined)
+                      no_limit_cycle, check, refined, validated)
