@@ -161,7 +161,8 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     count, still disjoint from heldout by construction). The calm-water rule inside the objective sees only
     n conditions, and a local search walks to the edge of what those allow: where the refinement's point
     limit-cycles in more of them than the starts' best, the starts' best is kept (the refinement is accepted
-    only if it is no less robust; its neighbours are no remedy, they share its edge). Only the calm runs, so a candidate costs a fraction of the
+    only if it is no less robust; its neighbours are no remedy, they share its edge). A start that broke a
+    constraint on the tuned conditions adds that violation to its cycles (Deb's rules). Only the calm runs, so a candidate costs a fraction of the
     tuning."""
     import optuna
 
@@ -280,18 +281,22 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
         validated = None
         if validate:
             # The kept point, then (where the refinement replaced it) the starts' best.
-            cands = [(best_value, best)] + ([start_pick] if refined and refined["improved"] else [])
+            # Deb's rules once more: the violation is the tuned conditions' (0 for a refined point) plus the
+            # cycles in the further ones; the smaller wins, a tie goes to the kept point.
+            cands = [(best_value, best, 0.0)]
+            if refined and refined["improved"]:
+                cands.append((*start_pick, start_violation[0]))
             tried = []
-            for rank, (j, params) in enumerate(cands):
+            for rank, (j, params, viol) in enumerate(cands):
                 cyc = _validation_cycles(be, spec, dataclasses.replace(
                     preset, params=preset.params.replace("<validate>", **params)), n, validate)
-                tried.append((cyc, rank, j, params))
+                tried.append((cyc + viol, rank, cyc, j, params))
                 if progress:
                     sys.stderr.write(f"validate: candidate {rank + 1} (J {j:.4g}) limit-cycles in {cyc} of "
                                      f"{validate} further train conditions\n")
                 if cyc == 0:
                     break
-            cyc, rank, best_value, best = min(tried, key=lambda x: (x[0], x[1]))
+            _, rank, cyc, best_value, best = min(tried, key=lambda x: (x[0], x[1]))
             if rank:
                 refined["kept"] = False
             validated = {"first_condition": n, "conditions": validate, "checked": len(tried), "kept_rank": rank,
