@@ -47,3 +47,10 @@ tuning:
       step: 0.1
       objective: 0.503435
       improved: true
+    validate:
+      first_condition: 40
+      conditions: 960
+      checked: 1
+      kept_rank: 0
+      limit_cycles: 0
+      objective: 0.503435

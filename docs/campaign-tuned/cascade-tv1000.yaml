@@ -18,12 +18,12 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    ang_p: 3.3615002348736427
-    acc_max_deg_s2: 3.939788978701238
-    rat_ff: 2.355439332901499
-    rat_p: 3.292350291979169
-    rat_i: 0.15265062654332154
-    rat_d: 0.033451453283544375
+    ang_p: 3.4859141455594775
+    acc_max_deg_s2: 4.618233804336279
+    rat_ff: 1.5964482488127039
+    rat_p: 3.301433199918987
+    rat_i: 0.04318867190013859
+    rat_d: 0.09795475086146586
 tuning:
   train:
     campaign: train
@@ -33,15 +33,15 @@ tuning:
     evaluations: 320
     seed: 2
     optimiser: optuna TPE + Nelder-Mead
-    objective: 0.229949
+    objective: 0.270657
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.229949
-      itae_ratio_to_reference_mean: 0.229949
+      objective: 0.270657
+      itae_ratio_to_reference_mean: 0.241552
       limit_cycle_share: 0.0
-      over_budget_share: 0.0
-      constraints_met: true
+      over_budget_share: 0.025
+      constraints_met: false
     starts:
     - seed: 0
       evaluations: 80
@@ -58,3 +58,11 @@ tuning:
       step: 0.1
       objective: 0.229949
       improved: true
+      kept: false
+    validate:
+      first_condition: 40
+      conditions: 960
+      checked: 2
+      kept_rank: 1
+      limit_cycles: 0
+      objective: 0.270657

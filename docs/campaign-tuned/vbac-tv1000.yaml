@@ -57,15 +57,15 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.5632469111120508
-    zeta: 0.7443474465127706
-    rb_gamma: 0.30930652687093757
-    rb_width: 0.002124241220549893
-    shunt_a: 20.63311811699865
-    rb_layer_ratio: 0.4088234919195739
-    kf_d_walk_deg_s2: 2.213514922625194
-    kf_rate_walk_deg_s: 0.37082400683719363
-    duty_target_deg_s: 7.277685277980312
+    wn_max_rad_s: 0.49999999999999994
+    zeta: 0.707
+    rb_gamma: 0.19999999999999998
+    rb_width: 0.005000000000000002
+    shunt_a: 19.999999999999996
+    rb_layer_ratio: 0.30000000000000004
+    kf_d_walk_deg_s2: 2.5
+    kf_rate_walk_deg_s: 0.49999999999999994
+    duty_target_deg_s: 4.999999999999998
 tuning:
   train:
     campaign: train
@@ -75,12 +75,12 @@ tuning:
     evaluations: 320
     seed: 0
     optimiser: optuna TPE + Nelder-Mead
-    objective: 0.170889
+    objective: 0.206954
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.170889
-      itae_ratio_to_reference_mean: 0.170889
+      objective: 0.206954
+      itae_ratio_to_reference_mean: 0.206954
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -100,3 +100,11 @@ tuning:
       step: 0.1
       objective: 0.170889
       improved: true
+      kept: false
+    validate:
+      first_condition: 40
+      conditions: 960
+      checked: 2
+      kept_rank: 1
+      limit_cycles: 0
+      objective: 0.206954

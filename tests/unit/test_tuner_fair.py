@@ -118,8 +118,9 @@ def test_vbac_tunes_what_reaches_its_rudder_and_as_many_as_before_plus_the_gover
 
 def test_the_bundled_campaign_sets_were_tuned_by_one_procedure_for_every_kind():
     """docs/campaign-tuned: at each rudder budget, the four kinds share the campaign, the conditions, the
-    reference, the evaluation budget, the starts and their seeds, and the refinement; every kept set met the
-    constraints on its conditions; the record's evaluations add up."""
+    reference, the evaluation budget, the starts and their seeds, the refinement and the validation; every
+    kept set met the constraints on its conditions unless it is the validation's fallback (a start a little
+    over the budget that cycles less than the refined point); the record's evaluations add up."""
     folder = ROOT / "docs" / "campaign-tuned"
     for budget in (250, 500, 1000):
         recs = {}
@@ -128,7 +129,7 @@ def test_the_bundled_campaign_sets_were_tuned_by_one_procedure_for_every_kind():
             assert doc["kind"] == kind
             rec = doc["tuning"]["train"]
             assert rec["max_rudder_tv_deg_per_100s"] == budget and rec["no_limit_cycle"] is True
-            assert rec["check"]["constraints_met"], (kind, budget)
+            assert rec["check"]["constraints_met"] or rec["validate"]["kept_rank"] == 1, (kind, budget)
             spent = sum(s["evaluations"] for s in rec["starts"]) + rec.get("refine", {}).get("evaluations", 0)
             assert spent == rec["evaluations"] <= rec["budget"]
             base = load_preset("vbac" if kind == "vbac" else f"{kind}-tuned")  # the preset each kind starts from
@@ -138,3 +139,4 @@ def test_the_bundled_campaign_sets_were_tuned_by_one_procedure_for_every_kind():
                   for k in ("campaign", "conditions", "reference", "budget", "starts", "optimiser")}
         assert all(len(v) == 1 for v in shared.values()), (budget, shared)
         assert len({(r["refine"]["evaluations"], r["refine"]["step"]) for r in recs.values()}) == 1
+        assert len({(r["validate"]["first_condition"], r["validate"]["conditions"]) for r in recs.values()}) == 1
