@@ -162,8 +162,8 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
     n conditions, and a local search walks to the edge of what those allow: where the refinement's point
     limit-cycles in more of them than the starts' best, the starts' best is kept (the refinement is accepted
     only if it is no less robust; its neighbours are no remedy, they share its edge). A start that broke a
-    constraint on the tuned conditions adds that violation to its cycles (Deb's rules). Only the calm runs, so a candidate costs a fraction of the
-    tuning."""
+    constraint on the tuned conditions adds that violation to its cycles (Deb's rules). Only the calm runs,
+    so a candidate costs a fraction of the tuning."""
     import optuna
 
     refuse_heldout(spec)
