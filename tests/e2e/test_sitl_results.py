@@ -112,6 +112,17 @@ def _start(argv, log, **kw):
     return subprocess.Popen([*SITL, *argv], stdout=subprocess.DEVNULL, stderr=open(log, "wb"), **kw)
 
 
+def _exit_status(p, log, out, what: str) -> int:
+    """p's exit status, or a failure that shows what every process of the run last said (its log and the
+    run folder's autopilot and vehicle logs) when it is still running SAFETY_S after ``what``."""
+    try:
+        return p.wait(SAFETY_S)
+    except subprocess.TimeoutExpired:
+        said = [f"--- {f}:\n" + "\n".join(f.read_text(errors="replace").splitlines()[-15:])
+                for f in (log, *sorted(out.glob("**/*.log"))) if f.is_file()]
+        pytest.fail(f"usv-sitl still running {SAFETY_S:g} s after {what}\n" + "\n".join(said))
+
+
 def test_sigterm_and_a_background_sigint_stop_a_run_with_its_results_and_a_reused_folder_starts_clean(tmp_path):
     out = tmp_path / "run"
     # a shell starts a background job with SIGINT ignored: usv-sitl still stops on it
@@ -121,7 +132,7 @@ def test_sigterm_and_a_background_sigint_stop_a_run_with_its_results_and_a_reuse
     try:
         _wait_line(log, "sim-vehicle: t = 10 s", p)
         p.send_signal(signal.SIGINT)
-        assert p.wait(SAFETY_S) == 130, log.read_text()
+        assert _exit_status(p, log, out, "SIGINT") == 130, log.read_text()
     finally:
         if p.poll() is None:
             p.kill()
@@ -134,7 +145,7 @@ def test_sigterm_and_a_background_sigint_stop_a_run_with_its_results_and_a_reuse
         _wait_line(log, "vehicle found", p)
         time.sleep(2.0)
         p.send_signal(signal.SIGTERM)
-        assert p.wait(SAFETY_S) == 128 + signal.SIGTERM, log.read_text()
+        assert _exit_status(p, log, out, "SIGTERM") == 128 + signal.SIGTERM, log.read_text()
     finally:
         if p.poll() is None:
             p.kill()
