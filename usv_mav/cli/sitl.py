@@ -116,8 +116,8 @@ def build_parser() -> OneLineParser:
                    help="--campaign only: evaluations taken out of --budget for a Nelder-Mead refinement from the "
                         "best start's point (default 0: none)")
     t.add_argument("--validate", type=integer("--validate", 0), default=0,
-                   help="--campaign only: check the kept gains in the calm twins of this many further train "
-                        "conditions and fall back to the refinement's next-best where they limit-cycle (default 0)")
+                   help="--campaign only: run the kept gains' calm twins in this many further train conditions "
+                        "and keep the starts' best instead where the refined gains limit-cycle in more (default 0)")
     t.add_argument("--seed", type=integer("--seed"), default=0)
     t.add_argument("--out", type=Path, default=None, help="write the tuned preset YAML here")
     t.add_argument("--name", default=None, help="preset name written into the YAML")

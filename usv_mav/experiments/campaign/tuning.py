@@ -103,13 +103,17 @@ def _calm_cycles(shared, conds: list[int]) -> list[dict]:
 
 def _validation_cycles(be: Backend, spec, preset, first: int, count: int) -> int:
     """How many of the train stream's conditions first .. first + count - 1 ``preset`` limit-cycles in."""
-    chunks = [list(range(i, min(first + count, i + CHUNK))) for i in range(first, first + count, CHUNK)]
-    return sum(r["limit_cycle"] for item in be.imap(_calm_cycles, (spec, preset), chunks) if item is not None
-               for r in item[1])
+    return sum(r["limit_cycle"] for item in be.imap(_calm_cycles, (spec, preset), _chunks(first, first + count))
+               if item is not None for r in item[1])
+
+
+def _chunks(first: int, stop: int) -> list[list[int]]:
+    """Condition indices first .. stop - 1 in tasks of CHUNK."""
+    return [list(range(i, min(stop, i + CHUNK))) for i in range(first, stop, CHUNK)]
 
 
 def _per_condition(be: Backend, spec, preset, cap, no_lc, n: int) -> list[dict]:
-    chunks = [list(range(i, min(n, i + CHUNK))) for i in range(0, n, CHUNK)]
+    chunks = _chunks(0, n)
     got: list = [None] * len(chunks)
     for item in be.imap(_evaluate, (spec, preset, cap, no_lc), chunks):
         if item is not None:
@@ -237,7 +241,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                                          storage=storage, direction="minimize", load_if_exists=True)
             logged = [t for t in rstudy.trials if t.state == optuna.trial.TrialState.COMPLETE]
             used = 0
-            start_violation = [0.0]  # the start's best, as the simplex's first point finds it
+            start_violation = 0.0  # the start's best, as the simplex's first point finds it
 
             def f(x) -> float:
                 """J where every constraint holds, else PENALTY + the violation: Deb's feasibility rules (Deb
@@ -246,18 +250,18 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                 points the smaller violation wins. The penalties that guide TPE are soft (0.1 % over the rudder
                 budget costs 10 %) and a simplex would settle just across that edge; from a start that is a
                 little over, the simplex first walks back inside."""
-                nonlocal used, ran
+                nonlocal used, ran, start_violation
                 params = {t.key: _from_unit(t, float(u)) for t, u in zip(tunables, x)}
                 used += 1
                 if used <= len(logged):  # a resume: Nelder-Mead asks again what it asked before
                     t = logged[used - 1]
                     viol = float(t.user_attrs["violation"])
                     if used == 1:
-                        start_violation[0] = viol
+                        start_violation = viol
                     return float(t.value) if viol == 0.0 else PENALTY + viol
                 v, viol = evaluate(params)
                 if used == 1:
-                    start_violation[0] = viol
+                    start_violation = viol
                 rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
                                                            user_attrs={"violation": viol}))
                 ran += 1
@@ -270,7 +274,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
 
             x0 = np.array([_to_unit(t, best[t.key]) for t in tunables])
             x, v, _ = nelder_mead(f, x0, refine, REFINE_STEP)
-            improved = refined_wins(v, best_value, start_violation[0])
+            improved = refined_wins(v, best_value, start_violation)
             refined = {"from_seed": best_seed, "evaluations": used, "step": REFINE_STEP,
                        "objective": float(f"{v if improved else best_value:.6g}"), "improved": bool(improved)}
             if improved:
@@ -285,7 +289,7 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
             # cycles in the further ones; the smaller wins, a tie goes to the kept point.
             cands = [(best_value, best, 0.0)]
             if refined and refined["improved"]:
-                cands.append((*start_pick, start_violation[0]))
+                cands.append((*start_pick, start_violation))
             tried = []
             for rank, (j, params, viol) in enumerate(cands):
                 cyc = _validation_cycles(be, spec, dataclasses.replace(
