@@ -10,9 +10,9 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wo_rad_s: 1.5281124591559456
-    wc_rad_s: 1.2986105350761628
-    b0_scale: 0.5152983487191525
+    wo_rad_s: 1.4786747259884085
+    wc_rad_s: 1.330243279017148
+    b0_scale: 0.5247219752923492
 tuning:
   train:
     campaign: train
@@ -22,12 +22,12 @@ tuning:
     evaluations: 320
     seed: 2
     optimiser: optuna TPE + Nelder-Mead
-    objective: 0.294423
+    objective: 0.30127
     max_rudder_tv_deg_per_100s: 1000.0
     no_limit_cycle: true
     check:
-      objective: 0.294423
-      itae_ratio_to_reference_mean: 0.294423
+      objective: 0.30127
+      itae_ratio_to_reference_mean: 0.30127
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -47,10 +47,11 @@ tuning:
       step: 0.1
       objective: 0.294423
       improved: true
+      kept: false
     validate:
       first_condition: 40
-      conditions: 960
-      checked: 1
-      kept_rank: 0
+      conditions: 4960
+      checked: 2
+      kept_rank: 1
       limit_cycles: 0
-      objective: 0.294423
+      objective: 0.30127

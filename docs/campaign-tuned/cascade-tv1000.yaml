@@ -61,7 +61,7 @@ tuning:
       kept: false
     validate:
       first_condition: 40
-      conditions: 960
+      conditions: 4960
       checked: 2
       kept_rank: 1
       limit_cycles: 0

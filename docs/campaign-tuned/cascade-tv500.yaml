@@ -60,7 +60,7 @@ tuning:
       improved: true
     validate:
       first_condition: 40
-      conditions: 960
+      conditions: 4960
       checked: 1
       kept_rank: 0
       limit_cycles: 0

@@ -57,15 +57,15 @@ params:
   max_gap_s: 1.0
 per_scenario:
   train:
-    wn_max_rad_s: 0.24068345852652157
-    zeta: 0.9447009986550364
-    rb_gamma: 0.6394234272466105
-    rb_width: 0.030444479746947903
-    shunt_a: 68.50685823396671
-    rb_layer_ratio: 1.793775427266351
-    kf_d_walk_deg_s2: 0.17223510247854343
-    kf_rate_walk_deg_s: 0.07680027037399292
-    duty_target_deg_s: 1.7880284630937242
+    wn_max_rad_s: 0.1936760719536268
+    zeta: 0.9602050406795303
+    rb_gamma: 0.4459422783437643
+    rb_width: 0.014736069908707487
+    shunt_a: 78.02295098030814
+    rb_layer_ratio: 1.6179417362429709
+    kf_d_walk_deg_s2: 0.23913186269354858
+    kf_rate_walk_deg_s: 0.05122780825626182
+    duty_target_deg_s: 1.8012376358931048
 tuning:
   train:
     campaign: train
@@ -75,12 +75,12 @@ tuning:
     evaluations: 320
     seed: 1
     optimiser: optuna TPE + Nelder-Mead
-    objective: 0.514964
+    objective: 0.581964
     max_rudder_tv_deg_per_100s: 250.0
     no_limit_cycle: true
     check:
-      objective: 0.514964
-      itae_ratio_to_reference_mean: 0.514964
+      objective: 0.581964
+      itae_ratio_to_reference_mean: 0.581964
       limit_cycle_share: 0.0
       over_budget_share: 0.0
       constraints_met: true
@@ -100,10 +100,11 @@ tuning:
       step: 0.1
       objective: 0.514964
       improved: true
+      kept: false
     validate:
       first_condition: 40
-      conditions: 960
-      checked: 1
-      kept_rank: 0
+      conditions: 4960
+      checked: 2
+      kept_rank: 1
       limit_cycles: 0
-      objective: 0.514964
+      objective: 0.581964
