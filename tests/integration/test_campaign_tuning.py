@@ -163,8 +163,9 @@ def test_validate_counts_calm_cycles_in_the_next_train_conditions_and_keeps_the_
     ref = tune_on_campaign(preset, spec, budget=16, refine=10, **free)
     ok = tune_on_campaign(preset, spec, budget=16, refine=10, validate=4, **free)
     assert ok.validated["first_condition"] == 3 and ok.validated["conditions"] == 4
-    if ok.validated["limit_cycles"] == 0:  # the refined point passed: kept, checked first and alone
-        assert ok.best_params == ref.best_params and ok.validated["checked"] == 1
+    # the refined point passes (pid-tuned settles in these calm twins): kept, checked first and alone
+    assert ok.validated["limit_cycles"] == 0 and ok.validated["kept_rank"] == 0
+    assert ok.best_params == ref.best_params and ok.validated["checked"] == 1
     # a refined point that cycles more than the starts' best gives way to it
     real = tuning._validation_cycles
     monkeypatch.setattr(tuning, "_validation_cycles",

@@ -255,21 +255,19 @@ def tune_on_campaign(preset: Preset, spec: CampaignSpec, budget: int = 100, seed
                 used += 1
                 if used <= len(logged):  # a resume: Nelder-Mead asks again what it asked before
                     t = logged[used - 1]
-                    viol = float(t.user_attrs["violation"])
-                    if used == 1:
-                        start_violation = viol
-                    return float(t.value) if viol == 0.0 else PENALTY + viol
-                v, viol = evaluate(params)
+                    v, viol = float(t.value), float(t.user_attrs["violation"])
+                else:
+                    v, viol = evaluate(params)
+                    rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
+                                                               user_attrs={"violation": viol}))
+                    ran += 1
+                    if progress:
+                        el = time.monotonic() - t0
+                        sys.stderr.write(f"\rrefine: {used}/{refine} evaluations x {n} conditions, J {v:.4g}, "
+                                         f"{el:.0f} s elapsed, ~{el / ran * (refine - used):.0f} s left ")
+                        sys.stderr.flush()
                 if used == 1:
                     start_violation = viol
-                rstudy.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=v,
-                                                           user_attrs={"violation": viol}))
-                ran += 1
-                if progress:
-                    el = time.monotonic() - t0
-                    sys.stderr.write(f"\rrefine: {used}/{refine} evaluations x {n} conditions, J {v:.4g}, "
-                                     f"{el:.0f} s elapsed, ~{el / ran * (refine - used):.0f} s left ")
-                    sys.stderr.flush()
                 return v if viol == 0.0 else PENALTY + viol
 
             x0 = np.array([_to_unit(t, best[t.key]) for t in tunables])
