@@ -48,6 +48,13 @@ servo:
   pwm_max_us: 1900               # = SERVOn_MAX
   angle_max_deg: 35.0            # measured rudder angle at pwm_max_us
   reversed: false                # = SERVOn_REVERSED
+# Course changes on a turn the hull can make (docs/hulls.md): a new target course is reached on a reference
+# that turns at most at half the steady full-rudder turn rate and accelerates and brakes at most at half the
+# full-rudder yaw acceleration of vehicle_model, the other half of the rudder left for the sea. 0 = off (a
+# new target goes to the controller as a step, as in the paper's runs).
+turn:
+  rate_share: 0.5
+  accel_share: 0.5
 autopilot:
   start_mode: MANUAL             # with a ground station: arm and choose the mode from it
   start_armed: false

@@ -1,15 +1,18 @@
 #!/usr/bin/env python3
 """Any hull (issue 15): identification from each bundled hull's identification manoeuvre (scenario ident-HULL:
 four small-amplitude rudder steps, then the zig-zag 30/30), then every preset scaled to the
-identified model through a 10 deg and a 45 deg course change; writes docs/hulls.json and prints a table.
+identified model through a 10 deg and a 45 deg course change, on the course-change reference of the boat
+config (configs/autopilot-boat.yaml `turn`; --step: the target as a step instead); writes docs/hulls.json and
+prints a table.
 
-    python tools/hulls.py [--hulls lanxin,otter,mariner] [--json docs/hulls.json]
+    python tools/hulls.py [--hulls lanxin,otter,mariner] [--json docs/hulls.json] [--step]
 """
 
 import argparse
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -23,11 +26,14 @@ def main() -> int:
     ap.add_argument("--hulls", default=",".join(hulls.HULLS))
     ap.add_argument("--json", type=Path, default=ROOT / "docs" / "hulls.json")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--step", action="store_true", help="hand the controllers the new target as a step")
     a = ap.parse_args()
     names = a.hulls.split(",")
     with ProcessPoolExecutor(a.jobs) as ex:
-        out = list(ex.map(hulls.run_hull, names))
+        out = list(ex.map(partial(hulls.run_hull, service={} if a.step else None), names))
     a.json.write_text(json.dumps(out, indent=1, default=float) + "\n")
+    print(f"course change: {'a step' if a.step else 'the boat config reference ' + str(out[0]['service'])}; "
+          f"passed {sum(r['passed'] for h in out for r in h['rows'])} of {sum(len(h['rows']) for h in out)}")
     for h in out:
         t, fv, ci = h["true"], h["fit"], h["ci95"]
         print(f"## {h['hull']}: identified K {fv['K_per_s']:.4g} (true {t['K_per_s']:.4g}, "

@@ -28,6 +28,7 @@ from .navigator import Navigator
 from .param_store import ParamStore, tables_of
 from .presets import controller_paramsets
 from .tables import CONTROL_PARAMS, SERVICE_TABLES
+from .turn import CourseTurn
 from .vetting import VET_REJECTS, Vetting
 
 WARNING_OR_WORSE = ("emergency", "alert", "critical", "error", "warning")
@@ -79,6 +80,7 @@ class Autopilot:
         self.gcs_failsafes = 0
         self.nav = Navigator(store)  # position, home, mission and guidance (AUTO with a plan, RTL, GUIDED)
         self.nav.enter(self.mode)
+        self.turn = CourseTurn()  # a course change on a turn the hull can make (TRN_RATE > 0)
         self.manoeuvre: Manoeuvre | None = None    # the one running (or last run) in mode MANOEUVRE
         self._manoeuvre_spec = None                # what the next one runs (None: the manoeuvre table)
         store.subscribe(self._on_param)
@@ -188,6 +190,7 @@ class Autopilot:
         """Reset the controller; with ``resume``, tell it the rudder it last commanded (or the failsafe's
         neutral) so that a controller that can start bumplessly starts there."""
         self.controller.reset()
+        self.turn.restart()
         if resume and self.last_command_rad is not None:
             self.controller.resume_from(self.last_command_rad)
 
@@ -246,6 +249,7 @@ class Autopilot:
     def set_armed(self, armed: bool) -> None:
         if armed and not self.armed:
             self.controller.reset()
+            self.turn.restart()
             self.chatter.restart()
         if bool(armed) != self.armed:
             self.armed = bool(armed)
@@ -262,8 +266,10 @@ class Autopilot:
         if not self.armed or not BY_NAME[self.mode].steers:
             self.last_command_rad = None
             self.last_target_rad = None  # nothing steered to: no stale reference (telemetry, a GUIDED entry)
+            self.turn.restart()
             return None
         if self.mode == "MANOEUVRE":
+            self.turn.restart()
             self.last_signals = {}
             self.last_command_rad = self._manoeuvre_rudder(t_s, course_rad)
             return self.last_command_rad
@@ -274,6 +280,7 @@ class Autopilot:
         else:
             target = self.target_course_rad
         nav_signals = None
+        guided = False  # the course reference is the guidance's (a mission leg, RTL, GUIDED): already a path
         if BY_NAME[self.mode].navigates:
             ref = self.nav.course_ref(self.mode, t_s, course_rad)
             nav_signals = self.nav.signals
@@ -282,8 +289,16 @@ class Autopilot:
                 target = self.hold_course_rad
             elif ref is not None:
                 target = ref
+                guided = True
         self.last_target_rad = target  # what this command steers to (recorded with it: results score against it)
-        cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, target)
+        steer_to = target
+        turn = self.params.paramset("turn")
+        if turn.rate_share > 0.0 and not guided:
+            steer_to = self.turn.reference(t_s, course_rad, yaw_rate_rad_s, target, turn,
+                                           self.params.paramset("vehicle"))
+        else:
+            self.turn.restart()
+        cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, steer_to)
         rudder = cmd.rudder_rad
         if not (math.isfinite(rudder) and self.controller.state_is_sane()):
             self.faults += 1
@@ -292,6 +307,8 @@ class Autopilot:
             rudder = 0.0
         self.last_command_rad = rudder
         self.last_signals = {**cmd.signals, **nav_signals} if nav_signals else cmd.signals
+        if steer_to is not target:
+            self.last_signals = {**self.last_signals, "turn_ref_rad": steer_to}
         return rudder
 
 

@@ -34,6 +34,7 @@ from .failsafe import FAILSAFE_PARAMS
 from .manoeuvre import MANOEUVRE_PARAMS
 from .mission import MISSION_PARAMS
 from .modes import MODE_NAMES, MODES
+from .turn import TURN_PARAMS
 from .vetting import VETTING_PARAMS
 
 GCS_PARAMS = ParamTable("gcs", [
@@ -153,6 +154,7 @@ SERVICE_TABLES = (LINK_PARAMS, ACTUATOR_PARAMS, SERVO_PARAMS, AUTOPILOT_PARAMS, 
 SERVICE_TABLES += (VETTING_PARAMS, CHATTER_PARAMS)  # the ATTITUDE vetting and the chatter report (issue 12)
 SERVICE_TABLES += (MANOEUVRE_PARAMS,)
 SERVICE_TABLES += (MISSION_PARAMS, GUIDANCE_PARAMS)  # missions and path following (issue 14)
+SERVICE_TABLES += (TURN_PARAMS,)  # course changes on a turn the hull can make (issue 15)
 
 
 class ServoMap:

@@ -19,6 +19,7 @@ from sim_vehicle.scenario import Scenario, load_scenario
 from ..autopilot.presets import load_vehicle
 from ..autopilot.scaling import hull_scales
 from ..autopilot.vehicle_model import VEHICLE_PARAMS
+from ..common.configfiles import bundled_dir, load_yaml
 from ..common.units import rad_to_deg, wrap_pi
 from . import identify, metrics
 from .compare import load_spec
@@ -92,9 +93,18 @@ def judge(result, step_deg: float, tail_s: float) -> dict:
             "rudder_tv_deg": s["rudder_tv_deg"], "passed": bool(over < OVERSHOOT_SHARE and not lc and settled)}
 
 
-def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG) -> dict:
+def boat_turn() -> dict:
+    """The course-change settings of the boat's service config (configs/autopilot-boat.yaml ``turn``): what the
+    daemon on a boat runs, and so what a course change is judged with."""
+    return {"turn": dict(load_yaml(bundled_dir() / "autopilot-boat.yaml").get("turn") or {})}
+
+
+def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None = None) -> dict:
     """Identify ``hull`` from its identification manoeuvre (scenario ident-HULL: small steps, then the zig-zag
-    30/30), then every preset (scaled to the identified model) on each course change of the true hull."""
+    30/30), then every preset (scaled to the identified model) on each course change of the true hull, with
+    the boat config's course-change settings (``service``: None = :func:`boat_turn`; {} = the defaults, a
+    step)."""
+    service = boat_turn() if service is None else service
     zz = load_scenario(f"ident-{hull}")
     f = identify.fit(manoeuvre_record(zz))
     nominal = identified_vehicle(f, rad_to_deg(zz.vehicle.rudder_max_rad))
@@ -103,7 +113,7 @@ def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG) -> dict:
     for spec in presets:
         preset, _ = load_spec(spec, None)
         for step in steps:
-            res = run_inprocess(course_change(hull, step, nominal, zz), preset, nominal=nominal)
+            res = run_inprocess(course_change(hull, step, nominal, zz), preset, nominal=nominal, service=service)
             rows.append({"hull": hull, "controller": spec, "step_deg": step, **judge(res, step, TAIL_S * k)})
-    return {"hull": hull, "true": true_model(zz), "fit": f.values, "ci95": f.ci95, "tau_s": hull_scales(nominal)[0],
+    return {"hull": hull, "service": service, "true": true_model(zz), "fit": f.values, "ci95": f.ci95, "tau_s": hull_scales(nominal)[0],
             "rows": rows, "nominal": dict(nominal.edge), "design": dict(load_vehicle("lanxin").edge)}

@@ -18,6 +18,7 @@ from sim_vehicle.scenario import Scenario
 
 from ..autopilot.core import Autopilot, build_store
 from ..autopilot.presets import Preset
+from ..autopilot.tables import SERVICE_TABLES
 from ..common.errors import UsageError
 from ..common.params import ParamSet
 from ..common.units import RAD_TO_DEG, deg_to_rad, edge_name, rad_to_deg, to_edge, wrap_pi
@@ -128,11 +129,18 @@ def _result(scenario: Scenario, controller_name: str, tr: dict[str, np.ndarray])
 
 
 def make_autopilot(scenario: Scenario, preset: Preset, controller: Controller | None = None,
-                   nominal: ParamSet | None = None) -> Autopilot:
-    """The autopilot core as the daemon builds it (bundled defaults for every service table), armed in AUTO
-    on the scenario's target course (or in MANOEUVRE for a scenario with a manoeuvre), told ``nominal`` as its
-    vehicle model (default: the boat the scenario says it believes in, ``Scenario.controller_vehicle``)."""
-    ap = Autopilot(build_store(preset, scenario.controller_vehicle() if nominal is None else nominal), preset)
+                   nominal: ParamSet | None = None, service: dict[str, dict] | None = None) -> Autopilot:
+    """The autopilot core as the daemon builds it (bundled defaults for every service table, with ``service``'s
+    values, {table name: {key: edge value}}, on top), armed in AUTO on the scenario's target course (or in
+    MANOEUVRE for a scenario with a manoeuvre), told ``nominal`` as its vehicle model (default: the boat the
+    scenario says it believes in, ``Scenario.controller_vehicle``)."""
+    service = service or {}
+    unknown = set(service) - {t.name for t in SERVICE_TABLES}
+    if unknown:
+        raise UsageError(f"service tables {sorted(unknown)}: expected some of {[t.name for t in SERVICE_TABLES]}")
+    sets = [t.parse(service.get(t.name), f"<{t.name}>") for t in SERVICE_TABLES]
+    ap = Autopilot(build_store(preset, scenario.controller_vehicle() if nominal is None else nominal,
+                               service_sets=sets), preset)
     if controller is not None:
         ap.controller = controller
     ap.set_mode("AUTO")
@@ -150,7 +158,7 @@ class AutopilotIntervened(ValueError):
 
 def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | None = None,
                   compiled: bool | None = None, nominal: ParamSet | None = None,
-                  replay: bool = True) -> RunResult:
+                  replay: bool = True, service: dict[str, dict] | None = None) -> RunResult:
     """Run ``scenario`` with ``preset`` (or an already built ``controller``) for the scenario's duration (a
     manoeuvre scenario: until the manoeuvre ends), the controller told ``nominal`` (see ``make_autopilot``).
 
@@ -160,7 +168,8 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
     when numba is missing or a kind has no kernels). A compiled run that reaches a decision of the autopilot
     other than "pass the measurement to the controller" is re-run here on the plain path (``replay``), or
     raises :class:`AutopilotIntervened` (``replay=False``: the tuner counts such a run as a blow-up); every
-    manoeuvre scenario runs on the plain path (the manoeuvre is a mode of the autopilot core).
+    manoeuvre scenario runs on the plain path (the manoeuvre is a mode of the autopilot core), and so does a
+    run whose ``service`` values turn the course-change reference on (TRN_RATE > 0: a decision of the core).
     """
     run = scenario.run
     if run.duration_s <= 0:
@@ -168,8 +177,9 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
     step_s = 1.0 / run.control_rate_hz
     n = int(round(run.duration_s / step_s))
     if compiled is not False and scenario.manoeuvre is None:
-        env, ap, obs, info = _setup(scenario, preset, controller, step_s, nominal)
-        ok = fastsim.available() and fastsim.supports(ap.controller, env.disturbance)
+        env, ap, obs, info = _setup(scenario, preset, controller, step_s, nominal, service)
+        ok = fastsim.available() and fastsim.supports(ap.controller, env.disturbance) and \
+            ap.params.paramset("turn").rate_share == 0.0
         if compiled and not ok:
             raise UsageError("compiled in-process run: numba is not installed (pip install 'usv-autopilot[fast]') "
                              f"or {ap.ctrl_kind}/{type(env.disturbance).__name__} has no kernels")
@@ -181,7 +191,7 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
             if not replay:
                 raise AutopilotIntervened("the autopilot intervened (dropped measurement or controller fault)")
             FALLBACKS["runs"] += 1
-    env, ap, obs, info = _setup(scenario, preset, controller, step_s, nominal)
+    env, ap, obs, info = _setup(scenario, preset, controller, step_s, nominal, service)
     rec = TraceRecorder()
     rudder = 0.0
     for _ in range(n):
@@ -199,11 +209,11 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
 
 
 def _setup(scenario: Scenario, preset: Preset, controller: Controller | None, step_s: float,
-           nominal: ParamSet | None = None):
+           nominal: ParamSet | None = None, service: dict[str, dict] | None = None):
     """A fresh boat and autopilot core for one run: (env, autopilot, first observation, first info)."""
     run = scenario.run
     env = CourseEnv(scenario.vehicle, scenario.plant, scenario.make_disturbance(), step_s)
-    ap = make_autopilot(scenario, preset, controller, nominal)
+    ap = make_autopilot(scenario, preset, controller, nominal, service)
     ap.controller.reset()
     obs, info = env.reset(seed=run.seed, course_rad=run.initial_course_rad)
     return env, ap, obs, info
