@@ -4,6 +4,9 @@ description: 'Linear ADRC (usv_mav/control/adrc.py) with w_o, w_c and b0_scale f
   on ITAE, the same procedure, budget and constraints as every other tuned controller.
   Base values are the `adrc` preset''s; `tuning` records each search.'
 kind: adrc
+scaling:  # tuned in scenarios whose plant is lanxin with Delta 0.3, the controller told lanxin (docs/hulls.md)
+  hull: lanxin
+  plant_delta: 0.3
 params:
   wo_rad_s: 8.0
   wc_rad_s: 1.0

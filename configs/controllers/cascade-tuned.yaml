@@ -5,6 +5,9 @@ description: 'The ArduPilot Rover-style cascade (usv_mav/control/cascade.py) wit
   the same procedure, budget and constraints as every other tuned controller. Base
   values are ArduPilot''s defaults (the `cascade` preset); `tuning` records each search.'
 kind: cascade
+scaling:  # tuned in scenarios whose plant is lanxin with Delta 0.3, the controller told lanxin (docs/hulls.md)
+  hull: lanxin
+  plant_delta: 0.3
 params:
   ang_p: 2.0
   rat_max_deg_s: 120.0

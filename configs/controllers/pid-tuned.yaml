@@ -5,6 +5,9 @@ description: PID with the same structure as pid-paper (derivative on measured ya
   other tuned controller). Base values are pid-paper's; per_scenario holds the tuned
   gains.
 kind: pid
+scaling:  # tuned in scenarios whose plant is lanxin with Delta 0.3, the controller told lanxin (docs/hulls.md)
+  hull: lanxin
+  plant_delta: 0.3
 params:
   kp: 0.7939
   ki: 0.02202

@@ -6,6 +6,9 @@ description: 'The paper''s controller (usv_mav/control/vbac.py) with its declare
   as every other tuned controller. Base values are the `vbac` preset''s at the time
   of tuning; `tuning` records each search.'
 kind: vbac
+scaling:  # tuned in scenarios whose plant is lanxin with Delta 0.3, the controller told lanxin (docs/hulls.md)
+  hull: lanxin
+  plant_delta: 0.3
 params:
   zeta: 0.707
   wn_max_rad_s: 0.5

@@ -3,6 +3,7 @@ on in-process records. Simulated time only; fixed seeds."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -192,3 +193,48 @@ def test_bad_records_get_one_line_saying_what_is_missing():
     one = identify.Record(t, t, t, np.where(t < 5, 0.1, -0.1), 0.61, "x.tlog")
     with pytest.raises(identify.IdentifyError, match="1 rudder reversal"):
         identify.fit(one)
+
+
+def test_a_tuned_preset_is_scaled_from_the_plant_it_was_tuned_on_not_from_the_model_it_was_told():
+    """The *-tuned presets were tuned in scenarios with Delta = 0.3 told lanxin's nominal model
+    (scaling: {hull: lanxin, plant_delta: 0.3}): told that model they run as written; told the plant itself
+    (what an identification of lanxin finds) they run as written too, not 1.3x faster."""
+    p = load_preset("adrc-tuned", "realistic")
+    nominal = load_scenario("realistic").controller_vehicle()  # lanxin's nominal model with its servo
+    assert p.params_for(nominal) is p.params
+    plant = nominal.replace("<plant>", K_per_s=0.4 / 1.3, T_s=0.6 / 1.3)
+    assert p.params_for(plant).wo_rad_s == pytest.approx(p.params.wo_rad_s)
+    assert p.params_for(plant).wc_rad_s == pytest.approx(p.params.wc_rad_s)
+    # the model it was told, if it were the boat, is 1.3x slower than the plant it was tuned on
+    slow = nominal.replace("<slow>", K_per_s=0.4 * 1.001)
+    assert p.params_for(slow).wc_rad_s == pytest.approx(p.params.wc_rad_s * hull_scales(plant)[0]
+                                                        / hull_scales(slow)[0])
+    assert hull_scales(plant)[0] / hull_scales(slow)[0] == pytest.approx(1 / 1.3, rel=0.01)
+    # an untuned preset is stated for the model itself
+    a = load_preset("adrc")
+    assert a.params_for(plant).wc_rad_s == pytest.approx(a.params.wc_rad_s * 1.3)
+
+
+@pytest.mark.parametrize("bad", ["x", -1.0, 10.0, True])
+def test_a_bad_plant_delta_gets_one_line(tmp_path, bad):
+    f = tmp_path / "p.yaml"
+    f.write_text(f"kind: pid\nscaling: {{hull: lanxin, plant_delta: {bad!r}}}\nparams: {{}}\n".replace("'", ""))
+    with pytest.raises(ConfigError, match=r"scaling.plant_delta = .*expected a number in \[-0.9, 9\]"):
+        load_preset(str(f))
+
+
+def test_the_tuned_adrc_settles_a_course_change_on_lanxin_told_its_true_model():
+    """On lanxin told its true model (Delta folded in: what the identification finds), the tuned ADRC
+    limit-cycled when its gains were scaled from the nominal model it had been told; scaled from the plant it
+    was tuned on it settles without overshooting 10 % (docs/hulls.md)."""
+    zz = load_scenario("ident-lanxin")
+    true = hulls.true_model(zz)
+    told = zz.controller_vehicle().replace("<true lanxin>", K_per_s=true["K_per_s"], T_s=true["T_s"])
+    run = hulls.course_change("lanxin", 10.0, told, zz)
+    tuned = load_preset("adrc-tuned", "realistic")
+    k = hull_scales(told)[0] / hulls.REF_TAU_S
+    now = hulls.judge(run_inprocess(run, tuned, nominal=told, service={}), 10.0, hulls.TAIL_S * k)
+    from_nominal = dataclasses.replace(tuned, design=load_vehicle("lanxin"))
+    before = hulls.judge(run_inprocess(run, from_nominal, nominal=told, service={}), 10.0, hulls.TAIL_S * k)
+    assert now["passed"] and not now["limit_cycle"]
+    assert before["limit_cycle"]

@@ -17,7 +17,7 @@ from ..common.errors import ConfigError
 from ..common.params import ParamSet, ParamTable
 from ..control import CONTROLLERS, Controller
 from .hull import vehicle_file
-from .scaling import ABSOLUTE, RELATIVE, scale_params
+from .scaling import ABSOLUTE, RELATIVE, TunedOn, plant_of, scale_params
 from .vehicle_model import VEHICLE_PARAMS
 
 PRESET_KEYS = ("description", "kind", "params", "per_scenario", "tuning", "scaling")
@@ -46,7 +46,7 @@ class Preset:
     description: str = ""
     source: str = ""
     per_scenario: dict = field(default_factory=dict)
-    design: object = ABSOLUTE  # where the numbers are right: a vehicle model, RELATIVE or ABSOLUTE
+    design: object = ABSOLUTE  # where the numbers are right: a vehicle model, a TunedOn, RELATIVE or ABSOLUTE
 
     def build(self, vehicle: ParamSet) -> Controller:
         return self.cls(self.params, vehicle)
@@ -62,10 +62,18 @@ def _design(data: dict, src: str):
     spec = data.get("scaling", {"hull": DEFAULT_DESIGN_HULL})
     if spec in (RELATIVE, ABSOLUTE):
         return spec
-    if isinstance(spec, dict) and set(spec) == {"hull"} and isinstance(spec["hull"], str):
-        return load_vehicle(spec["hull"])
+    if isinstance(spec, dict) and set(spec) in ({"hull"}, {"hull", "plant_delta"}) and isinstance(spec["hull"], str):
+        told = load_vehicle(spec["hull"])
+        if "plant_delta" not in spec:
+            return told
+        d = spec["plant_delta"]
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not -0.9 <= d <= 9.0:
+            raise ConfigError(f"{src}: scaling.plant_delta = {d!r}: expected a number in [-0.9, 9] (the modelling "
+                              f"error Delta of the scenario the preset was tuned in)")
+        return TunedOn(told, plant_of(told, float(d), spec["hull"]))
     raise ConfigError(f"{src}: scaling = {spec!r}: expected {{hull: VEHICLE}} (the numbers are right for that "
-                      f"hull), {RELATIVE} or {ABSOLUTE}")
+                      f"hull), {{hull: VEHICLE, plant_delta: DELTA}} (tuned on that hull with Delta folded in, "
+                      f"told VEHICLE), {RELATIVE} or {ABSOLUTE}")
 
 
 def load_preset(name_or_path: str | os.PathLike = "vbac", scenario: str | None = None) -> Preset:

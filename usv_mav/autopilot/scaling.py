@@ -24,11 +24,22 @@ A preset states where its numbers are right: ``scaling: {hull: NAME}`` (the bund
 default), ``scaling: relative`` (the numbers are the relative values themselves: tau = 1 s, u_ref = 1 rad,
 u_M = 1 rad) or ``scaling: absolute`` (used as written, on any boat). Live changes of VEH_K / VEH_T over
 MAVLink do not rescale the gains: scaling happens when the autopilot is built.
+
+A preset *tuned* in a scenario whose plant is not the model the controller was told states both:
+``scaling: {hull: NAME, plant_delta: D}`` (:class:`TunedOn`): told NAME, the numbers were found on NAME's
+hull with the modelling error Delta = D of the scenario folded in (eq. 1: K / (1 + D), T / (1 + D)). Told
+NAME's K, T and rudder limit, they are used as written (the tuning's own situation); told another model, that model is taken
+for the boat (an identified one is) and the numbers are scaled from the plant they were tuned on, not from
+the model that plant was mistaken for. The bundled ``*-tuned`` presets were tuned in scenarios with Delta =
+0.3 told lanxin's nominal model: scaled from the nominal one, their bandwidths came out 1.3x the tuned ones
+relative to the plant on an identified lanxin, and the tuned ADRC and cascade limit-cycled on their own hull
+(docs/hulls.md).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from ..common.errors import ConfigError
 from ..common.params import ParamSet
@@ -60,6 +71,21 @@ RELATIVE = "relative"
 ABSOLUTE = "absolute"
 
 
+@dataclass(frozen=True)
+class TunedOn:
+    """Where a tuned preset's numbers are right: ``plant`` (the scenario's true hull), told ``told``."""
+
+    told: ParamSet
+    plant: ParamSet
+
+
+def plant_of(told: ParamSet, delta: float, source: str = "") -> ParamSet:
+    """The hull of eq. (1) with the modelling error Delta folded in: K / (1 + Delta), T / (1 + Delta)."""
+    g = 1.0 + delta
+    return told.replace(f"{source or 'hull'} (Delta {delta:g} folded in)", K_per_s=told.K_per_s / g,
+                        T_s=told.T_s / g)
+
+
 def hull_scales(vehicle: ParamSet) -> tuple[float, float, float]:
     """(tau [s], u_ref [rad], u_M [rad]) of a vehicle model (eq. 1): see the module docstring."""
     K, T, u_max = vehicle.K_per_s, vehicle.T_s, vehicle.rudder_max_rad
@@ -75,6 +101,10 @@ def scale_params(ps: ParamSet, kind: str, design, vehicle: ParamSet, source: str
         return ps
     if design == RELATIVE:
         d_tau, d_u, d_um = 1.0, 1.0, 1.0
+    elif isinstance(design, TunedOn):
+        if hull_scales(design.told) == hull_scales(vehicle):
+            return ps  # told the model it was told when it was tuned (its servo aside): exactly as written
+        d_tau, d_u, d_um = hull_scales(design.plant)
     else:
         if design.edge == vehicle.edge:
             return ps  # the hull it was stated for: exactly as written
