@@ -111,17 +111,20 @@ def test_the_controller_steers_to_the_reference_and_the_run_is_scored_against_th
     assert ap.last_signals["turn_ref_rad"] == pytest.approx(deg_to_rad(3.0), abs=1e-3)
 
 
-def test_a_tuned_pid_overshoots_a_45_deg_step_and_not_the_same_change_on_the_reference():
-    """The hull judgement's course change on lanxin, told its true model (Delta folded in): pid-tuned's `realistic` gains, tuned
-    on course keeping, overshoot the 45 deg step by more than the 10 % a course change may; on the boat
-    config's reference they do not (docs/hulls.md)."""
+def test_the_papers_design_overshoots_a_10_deg_step_and_not_the_same_change_on_the_reference():
+    """The hull judgement's course change on lanxin, told its true model (Delta folded in): vbac-paper
+    overshoots the 10 deg step by far more than the 10 % a course change may; on the boat config's reference
+    it does not (docs/hulls.md: 47.4 % and 3.2 % on the identified model)."""
     zz = load_scenario("ident-lanxin")
     true = hulls.true_model(zz)
     told = zz.controller_vehicle().replace("<true lanxin>", K_per_s=true["K_per_s"], T_s=true["T_s"])
-    run = hulls.course_change("lanxin", 45.0, told, zz)
-    preset = load_spec("pid-tuned@realistic", None)[0]
+    run = hulls.course_change("lanxin", 10.0, told, zz)
+    preset = load_spec("vbac-paper", None)[0]
     step = run_inprocess(run, preset, nominal=told, service={})
     turned = run_inprocess(run, preset, nominal=told, service=hulls.boat_turn())
     assert hulls.boat_turn()["turn"]["rate_share"] > 0
-    assert step.summary["overshoot_deg"] > 0.10 * 45.0
-    assert turned.summary["overshoot_deg"] < 0.10 * 45.0
+    assert step.summary["overshoot_deg"] > 0.3 * 10.0
+    assert turned.summary["overshoot_deg"] < 0.10 * 10.0
+    # scored against the operator's target, not the reference: the reference is in the trace as a signal
+    assert np.all(turned.trace["target_deg"] == 10.0)
+    assert turned.trace["sig_turn_ref_deg"][0] < 1.0 and abs(turned.trace["sig_turn_ref_deg"][-1] - 10.0) < 1e-3
