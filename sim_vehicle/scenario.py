@@ -49,6 +49,7 @@ class Scenario:
     hull: ParamSet | None = None       # the vehicle file's hull block (length, test speed, steering gear)
     motion: ParamSet = field(default_factory=lambda: MOTION_PARAMS.parse({}, "<defaults>"))  # speed, current, home
     gains: str | None = None  # whose per_scenario gains a tuned preset runs with here (None: this scenario's)
+    vehicle_name: str | None = None  # the vehicle file the hull came from (a tuned preset states it)
 
     @property
     def gains_scenario(self) -> str:
@@ -69,7 +70,8 @@ class Scenario:
     def with_overrides(self, **run_overrides: Any) -> "Scenario":
         return Scenario(self.name, self.description, self.vehicle, self.run.replace(self.source, **run_overrides),
                         self.plant, self.disturbance_spec, self.source, nominal_vehicle=self.nominal_vehicle,
-                        manoeuvre=self.manoeuvre, hull=self.hull, motion=self.motion, gains=self.gains)
+                        manoeuvre=self.manoeuvre, hull=self.hull, motion=self.motion, gains=self.gains,
+                        vehicle_name=self.vehicle_name)
 
     def with_motion(self, source: str = "<override>", **motion_overrides: Any) -> "Scenario":
         """The same scenario with some motion parameters (edge units) replaced."""
@@ -105,6 +107,6 @@ def load_scenario(name_or_path: str | os.PathLike = "weak") -> Scenario:
     if gains is not None and not isinstance(gains, str):
         raise ConfigError(f"{src}: gains = {gains!r}: expected the name of a scenario whose tuned gains to use")
     scen = Scenario(path.stem, description, vehicle, run, plant, dist, src, manoeuvre=mnv, hull=hull, motion=motion,
-                    gains=gains)
+                    gains=gains, vehicle_name=vehicle_name)
     scen.make_disturbance()  # validate now, not in the middle of a run
     return scen

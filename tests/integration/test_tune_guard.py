@@ -45,3 +45,5 @@ def test_worse_gains_are_not_written_over_better_ones_unless_forced_and_then_sai
     fresh = tmp_path / "new.yaml"
     r = run("--budget", "6", "--out", str(fresh))  # nothing to replace: written
     assert r.returncode == 0 and fresh.exists() and "wrote" in r.stdout
+    # tuned on weak's plant (lanxin, Delta 0.3) told lanxin: the file says so, and is scaled from that plant
+    assert yaml.safe_load(fresh.read_text())["scaling"] == {"hull": "lanxin", "plant_delta": 0.3}

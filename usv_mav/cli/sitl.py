@@ -318,7 +318,8 @@ def cmd_tune(args) -> int:
                 raise UsageError(f"--out = {str(args.out)!r}: not written: {what}; a larger --budget may find "
                                  f"better gains, or pass --force to write these")
             print(f"usv-sitl: warning: writing WORSE gains over {args.out} (--force): {what}", file=sys.stderr)
-        tune.write_preset(args.out, preset, result, scenario.name, args.name, entry=args.entry)
+        tune.write_preset(args.out, preset, result, scenario.name, args.name, entry=args.entry,
+                          scaling=tune.tuned_scaling(scenario))
         print(f"wrote {args.out}" + (f" (its {key} entry scored {before:.2f} deg*s^2)" if before is not None else ""))
     return 0
 

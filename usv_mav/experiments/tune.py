@@ -318,12 +318,24 @@ def entry_value(path: Path, preset: Preset, scenario: Scenario, entry: str | Non
     return objective.value_of({k: v for k, v in old.items() if k in known})
 
 
+def tuned_scaling(scenario) -> dict | None:
+    """Where gains tuned in ``scenario`` are right (usv_mav.autopilot.scaling.TunedOn): told its vehicle file, on
+    its hull with the plant's Delta folded in; None when the plant is the model (Delta 0) or the hull has no
+    vehicle file."""
+    delta = float(scenario.plant.delta)
+    if delta == 0.0 or not scenario.vehicle_name or scenario.nominal_vehicle is not None:
+        return None
+    return {"hull": scenario.vehicle_name, "plant_delta": delta}
+
+
 def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: str, name: str | None = None,
-                 merge: bool = True, entry: str | None = None, record: dict | None = None) -> None:
+                 merge: bool = True, entry: str | None = None, record: dict | None = None,
+                 scaling: dict | None = None) -> None:
     """Write (or update the per_scenario entry of) a tuned preset YAML, atomically.
 
     The entry is named after the scenario (so runs of that scenario use it) unless ``entry`` names it
-    otherwise (e.g. a constrained variant, run as ``PRESET@ENTRY`` by ``usv-sitl compare``)."""
+    otherwise (e.g. a constrained variant, run as ``PRESET@ENTRY`` by ``usv-sitl compare``). ``scaling``
+    (:func:`tuned_scaling`) is written where the file states none yet."""
     key = entry or scenario_name
     path = Path(path)
     doc = {}
@@ -334,6 +346,8 @@ def write_preset(path: Path, preset: Preset, result: TuneResult, scenario_name: 
            if record is not None and "campaign" in record else "(seeded multi-start Nelder-Mead on ITAE)")
     doc.setdefault("description", f"{name or path.stem}: {preset.kind} tuned by usv-sitl tune {how}.")
     doc["kind"] = preset.kind
+    if scaling is not None:
+        doc.setdefault("scaling", dict(scaling))
     doc.setdefault("params", {k: v for k, v in preset.params.edge.items()})
     per = doc.setdefault("per_scenario", {}) or {}
     # Full precision: on a sensitive closed loop (vbac on the realistic boat) rounding the gains to 6 digits
