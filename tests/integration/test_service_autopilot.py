@@ -18,6 +18,7 @@ from usv_mav.autopilot.core import Autopilot
 from usv_mav.autopilot.presets import load_preset
 from usv_mav.autopilot.tables import SERVO_PARAMS, ServoMap
 from usv_mav.cli.autopilot import main
+from usv_mav.common.configfiles import configs_dir
 from usv_mav.common.units import deg_to_rad
 from usv_mav.mavlink.config import load_service_config
 from usv_mav.mavlink.link import Link, free_udp_port
@@ -41,6 +42,20 @@ def test_autopilot_starts_armed_in_auto_and_tracks_target():
         assert ap.on_attitude(t, 0.01 * k, 0.001) == ref.update(t, 0.01 * k, 0.001, deg_to_rad(20.0)).rudder_rad
     assert ap.last_attitude == (0.18, 0.09, 0.001) and ap.last_command_rad is not None
     assert set(ap.last_signals) == set(ref.last.signals)
+
+
+def test_the_boat_configs_turn_reaches_the_core_and_a_live_trn_rate_change_takes_effect():
+    cfg = load_service_config(configs_dir() / "autopilot-boat.yaml", vehicle="udpin:127.0.0.1:14551", gcs_url="none", sets=[],
+                              params_file="")
+    assert (cfg.store.get("TRN_RATE"), cfg.store.get("TRN_ACC")) == (0.5, 0.5)
+    ap, sitl = make_autopilot("autopilot.target_course_deg=40")  # the SITL config: a step
+    assert ap.params.get("TRN_RATE") == 0.0
+    ref = sitl.preset.build(sitl.store.paramset("vehicle"))
+    assert ap.on_attitude(0.0, 0.0, 0.0) == ref.update(0.0, 0.0, 0.0, deg_to_rad(40.0)).rudder_rad
+    ap.params.set_edge("TRN_RATE", 0.5, persist=False)  # as a PARAM_SET from a ground station
+    ap.on_attitude(0.02, 0.0, 0.0)
+    assert 0.0 <= ap.last_signals["turn_ref_rad"] < deg_to_rad(1.0)  # a turn, not the 40 deg step
+    assert ap.last_target_rad == pytest.approx(deg_to_rad(40.0))
 
 
 def test_time_going_backwards_resets_the_controller():

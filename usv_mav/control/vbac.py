@@ -46,7 +46,7 @@ VBAC_PARAMS = ParamTable("vbac", [
           doc="printed: wn = 0.5 - |e| below pi/18 as under eq. 17; continuous: Remark 1's intent."),
     Param("reference_mode", "VB_REF_MODE", "printed", kind="choice", choices=REFERENCE_MODES,
           doc="printed: x2d' = G1 x1_bar, x2d = G2 x1_bar, x1d = x1_bar; prefilter: all from 16/(s+4)^2."),
-    Param("ref_wf_rad_s", "VB_REF_WF", 4.0, 0.05, 100.0, "rad/s", "Corner of G1, G2 and the pre-filter (paper: 4)."),
+    Param("ref_wf_rad_s", "VB_REF_WF", 4.0, 0.001, 100.0, "rad/s", "Corner of G1, G2 and the pre-filter (paper: 4)."),
     Param("k1", "VB_DOB_K1", 1.0, 0.0, 1e4, "1/s", "Observer gain k1 (eq. 19; Section 5: 1)."),
     Param("k2", "VB_DOB_K2", 30.0, 0.0, 1e6, "1/s^2", "Observer gain k2 (eq. 19; Section 5: 30)."),
     Param("delta", "VB_DELTA", 0.3, 0.0, 10.0, "-",
