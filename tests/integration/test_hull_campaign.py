@@ -93,3 +93,15 @@ def test_a_bad_following_range_stops_with_one_line(tmp_path, capsys):
         "vehicle.T_s: {loguniform: [0.3, 100.0]}\n"
         "  vehicle.K_per_s: {loguniform: [0.2, 0.8], follows: {vehicle.T_s: -5}}"))
     assert "vary.vehicle.K_per_s.follows: K_per_s = 2e-11: expected a number in [0.001, 100]" in err
+
+
+@pytest.mark.parametrize("campaign", ["hulls-train", "hulls-heldout"])
+def test_every_controller_can_be_scaled_to_every_hull_of_the_first_300_conditions(campaign):
+    """A scaled value outside its declared range stops a campaign with one line: vbac-tuned, scaled from the
+    plant it was tuned on, needed ref_wf_rad_s 0.043 on the slowest hulls (T ~100 s) below the 0.05 declared."""
+    spec = load_campaign(campaign)
+    presets = [load_spec(name, None)[0] for name in spec.controllers]
+    for cond in spec.conditions(300):
+        told = spec.scenario(cond).controller_vehicle()
+        for p in presets:
+            p.params_for(told)  # raises ConfigError (one line) when a value leaves its range
