@@ -251,7 +251,7 @@ def test_different_seed_loses_different_datagrams():
 def test_delay_and_jitter_measured_on_received_datagrams(spec, lo, hi, mean, sd):
     cli, tgt = udp(), udp()
     sent_at = {}
-    lat = []
+    got = {}
     with Relay((LOCAL, 0), tgt.getsockname(), spec, trace=1000) as r:
         data = frames(400)
         for k in range(0, 400, 40):
@@ -260,20 +260,28 @@ def test_delay_and_jitter_measured_on_received_datagrams(spec, lo, hi, mean, sd)
                 cli.sendto(d, r.address)
             assert r.wait_received("up", k + 40)
             for d, t in read_n(tgt, 40):
-                lat.append((t - sent_at[index_of(d)]) * 1000.0)
-        drawn = [t[4][0] * 1000.0 for t in r.trace()]
+                got[index_of(d)] = (t - sent_at[index_of(d)]) * 1000.0
+        fates = [t for t in r.trace() if t[0] == "up" and t[3] == "sent"]
         s = r.stop()
     cli.close(), tgt.close()
     assert s["up"]["forwarded"] == 400 and unaccounted(s["up"]) == 0
+    assert sorted(got) == list(range(400)) and [t[1] for t in fates] == list(range(400))
+    drawn = [t[4][0] * 1000.0 for t in fates]  # the delay the model drew for datagram i (seeded)
+    lat = [got[i] for i in range(400)]
+    late = [got[i] - drawn[i] for i in range(400)]  # what the wall clock added to it
     assert lo <= min(drawn) and max(drawn) <= hi                   # the model's own bounds
-    assert min(lat) >= lo - 0.5, min(lat)                          # never early
-    # Late by at most 25 ms of scheduling slack, at the 99th percentile: one datagram in a fresh clone's CI run
-    # came 60.7 ms late (the VM's host took the core; this test runs alone), and one hiccup is not the relay's.
-    assert sorted(lat)[int(0.99 * len(lat))] <= hi + 25.0, sorted(lat)[-5:]
-    assert abs(statistics.mean(lat) - mean) < 3.0, statistics.mean(lat)
-    assert abs(statistics.pstdev(lat) - sd) < 2.0, statistics.pstdev(lat)
+    assert abs(statistics.mean(drawn) - mean) < 3.0, statistics.mean(drawn)
+    assert abs(statistics.pstdev(drawn) - sd) < 2.0, statistics.pstdev(drawn)
+    assert min(late) >= -0.5, min(late)                            # never early
+    # Each datagram is held for its own draw: typically under 3 ms late (about 0.7 ms on an idle core), and at
+    # most 25 ms late at the 99th percentile. The host of this VM sometimes takes the core for a while (one
+    # datagram in a fresh clone's CI run came 60.7 ms late, and once the mean of the 400 was 4.2 ms late; this
+    # test runs alone): the median and the percentile keep such an episode from failing the relay.
+    assert statistics.median(late) < 3.0, statistics.median(late)
+    assert sorted(late)[int(0.99 * len(late))] <= 25.0, sorted(late)[-5:]
     print(f"\n{spec}: latency mean {statistics.mean(lat):.2f} ms sd {statistics.pstdev(lat):.2f} ms "
-          f"min {min(lat):.2f} max {max(lat):.2f} (drawn mean {statistics.mean(drawn):.2f})")
+          f"min {min(lat):.2f} max {max(lat):.2f} (drawn mean {statistics.mean(drawn):.2f}; lateness median "
+          f"{statistics.median(late):.2f} p99 {sorted(late)[int(0.99 * len(late))]:.2f})")
 
 
 def test_outage_window_drops_everything_inside_and_nothing_outside():
