@@ -45,8 +45,8 @@ def test_autopilot_starts_armed_in_auto_and_tracks_target():
 
 
 def test_the_boat_configs_turn_reaches_the_core_and_a_live_trn_rate_change_takes_effect():
-    cfg = load_service_config(configs_dir() / "autopilot-boat.yaml", vehicle="udpin:127.0.0.1:14551", gcs_url="none", sets=[],
-                              params_file="")
+    cfg = load_service_config(configs_dir() / "autopilot-boat.yaml", vehicle="udpin:127.0.0.1:14551",
+                              gcs_url="none", sets=[], params_file="")
     assert (cfg.store.get("TRN_RATE"), cfg.store.get("TRN_ACC")) == (0.5, 0.5)
     ap, sitl = make_autopilot("autopilot.target_course_deg=40")  # the SITL config: a step
     assert ap.params.get("TRN_RATE") == 0.0

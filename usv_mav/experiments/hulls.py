@@ -17,7 +17,7 @@ from sim_vehicle.env import CourseEnv
 from sim_vehicle.scenario import Scenario, load_scenario
 
 from ..autopilot.presets import load_vehicle
-from ..autopilot.scaling import hull_scales
+from ..autopilot.scaling import hull_scales, plant_of
 from ..autopilot.vehicle_model import VEHICLE_PARAMS
 from ..common.configfiles import bundled_dir, load_yaml
 from ..common.units import rad_to_deg, wrap_pi
@@ -58,9 +58,9 @@ def manoeuvre_record(scenario: Scenario) -> identify.Record:
 
 def true_model(scenario: Scenario) -> dict:
     """What an identification should find: eq. (1) with Delta folded in, and the steering gear."""
-    v, p = scenario.vehicle, scenario.plant
-    g = 1.0 + p.delta
-    return {"K_per_s": v.K_per_s / g, "T_s": v.T_s / g, "alpha_s2_rad2": v.alpha_s2_rad2,
+    p = scenario.plant
+    v = plant_of(scenario.vehicle, p.delta)
+    return {"K_per_s": v.K_per_s, "T_s": v.T_s, "alpha_s2_rad2": v.alpha_s2_rad2,
             "rudder_lag_s": p.rudder_lag_s, "rudder_rate_max_deg_s": rad_to_deg(p.rudder_rate_max_rad_s)}
 
 
@@ -115,5 +115,5 @@ def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None =
         for step in steps:
             res = run_inprocess(course_change(hull, step, nominal, zz), preset, nominal=nominal, service=service)
             rows.append({"hull": hull, "controller": spec, "step_deg": step, **judge(res, step, TAIL_S * k)})
-    return {"hull": hull, "service": service, "true": true_model(zz), "fit": f.values, "ci95": f.ci95, "tau_s": hull_scales(nominal)[0],
-            "rows": rows, "nominal": dict(nominal.edge), "design": dict(load_vehicle("lanxin").edge)}
+    return {"hull": hull, "service": service, "true": true_model(zz), "fit": f.values, "ci95": f.ci95,
+            "tau_s": hull_scales(nominal)[0], "rows": rows, "nominal": dict(nominal.edge), "design": dict(load_vehicle("lanxin").edge)}
