@@ -49,6 +49,7 @@ PSI_REF_RAD = deg_to_rad(10.0)  # the paper's course step (Section 5)
 
 # (rudder exponent p, time exponent s, per-u_M exponent n) of each scaled parameter, by controller kind.
 RATE, RATE2, TIME = (0, -1, 0), (0, -2, 0), (0, 1, 0)  # (a walk's time exponent is a half-integer)
+THETA, ADAPT, LEAK = (0, 2, 0), (0, -5, 0), (0, 4, 0)  # vbac's Theta_2 and the laws driven by it (below)
 NUMERIC = ("dt_internal_s", "max_gap_s")  # scaled with tau but held in the declared range
 DIMENSIONS: dict[str, dict[str, tuple[float, float, float]]] = {
     "pid": {"kp": (1, 0, 0), "ki": (1, -1, 0), "kd": (1, 1, 0), "dt_internal_s": TIME, "max_gap_s": TIME},
@@ -59,9 +60,10 @@ DIMENSIONS: dict[str, dict[str, tuple[float, float, float]]] = {
     # vbac builds its feed-forward and feedback gains from the model (eqs. 16-18) and the bandwidth: only the
     # bandwidths, the reference filter, the observer (19), the adaptation rates (22), (24), (28), the
     # shunting decay (10), the auxiliary system (26)-(28) and the RBF centres' yaw-rate span scale.
-    "vbac": {"wn_max_rad_s": RATE, "wn_min_rad_s": RATE, "ref_wf_rad_s": RATE, "k1": RATE, "k2": RATE2,
-             "nn_gamma": RATE, "nn_span_deg_s": RATE, "nn_width_deg_s": RATE, "rb_gamma": RATE,
-             "shunt_a": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": RATE,
+    "vbac": {"wn_max_rad_s": RATE, "wn_min_rad_s": RATE, "wn_slope_per_s": RATE, "lyap_q2_s2": (0, 2, 0), "ref_wf_rad_s": RATE, "k1": RATE, "k2": RATE2,
+             "nn_gamma": ADAPT, "nn_kappa": LEAK, "nn_x2_weight_s3": (0, 3, 0), "nn_span_deg_s": RATE, "nn_width_deg_s": RATE,
+             "rb_gamma": ADAPT, "rb_iota": LEAK, "rb_width": THETA,
+             "shunt_a": RATE, "shunt_b0": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": (0, 2, 0), "signal_unit_deg": (1, 1, 0),
              # the Kalman filter's random walks: a yaw rate's and a yaw acceleration's change per sqrt(s)
              "kf_rate_walk_deg_s": (0, -1.5, 0), "kf_d_walk_deg_s2": (0, -2.5, 0),
              "kf_adapt_tau_s": TIME, "duty_target_deg_s": RATE, "duty_tau_s": TIME, "servo_lag_adapt_s": TIME,

@@ -12,7 +12,7 @@ Outer (angle) loop, every internal step with the held measurement:
     e        = wrap(target - course)
     r_des    = ang_p e                                   turn rate asked for by the heading error
     r_des    = clamp(r_des, +-rat_max)                   maximum turn rate (0 = no limit)
-    r_des    = clamp(r_des, +-sqrt(2 |e| acc_max))       stopping-distance limit: the turn can still be
+    r_des    = clamp(r_des, +-sqrt(2 abs(e) acc_max))       stopping-distance limit: the turn can still be
                                                          stopped at the target with acc_max (0 = off)
     r_tgt    = clamp(r_des, r_tgt_prev +- acc_max h)     slew limit on the rate target (0 = off)
     r_tgt    = clamp(r_tgt, +-rat_max)
@@ -40,7 +40,7 @@ CASCADE_PARAMS = ParamTable("cascade", [
         "Maximum turn-rate target; 0 = no limit (ArduPilot ATC_STR_RAT_MAX, default 120)."),
     deg("acc_max_deg_s2", "CAS_ACC_MAX", 120.0, 0.0, 10000.0, "deg/s^2",
         "Maximum turn acceleration: slew limit of the rate target and the stopping-distance limit "
-        "sqrt(2 |e| acc_max); 0 = neither (ArduPilot ATC_STR_ACC_MAX, default 120)."),
+        "sqrt(2 abs(e) acc_max); 0 = neither (ArduPilot ATC_STR_ACC_MAX, default 120)."),
     Param("rat_ff", "CAS_RAT_FF", 0.2, 0.0, 100.0, "1/(rad/s)",
           "Feed-forward: steering (rudder / u_M) per rad/s of turn-rate target (ArduPilot ATC_STR_RAT_FF, "
           "default 0.2; this hull needs about 1 / (K u_M) = 4.1 for a steady turn)."),

@@ -17,21 +17,23 @@ def nominal_control(x2d_rad_s: float, x2d_dot_rad_s2: float, K_per_s: float, T_s
 WN_FLOOR_RATIO = 0.1  # the printed bandwidth never falls below this share of wn_max (a repair)
 
 
-def bandwidth_printed(err_rad: float, err_rate_rad_s: float, wn_max_rad_s: float, e_switch_rad: float
-                      ) -> tuple[float, float]:
+def bandwidth_printed(err_rad: float, err_rate_rad_s: float, wn_max_rad_s: float, e_switch_rad: float,
+                      slope_per_s: float = 1.0) -> tuple[float, float]:
     """Variable bandwidth as printed under eq. (17): wn = 0.5 for |e| >= pi/18, wn = 0.5 - |e| below.
 
     Returns (wn, wn'). With e' = err_rate, d|e|/dt = sign(e) e'. Note the printed rule jumps at |e| = pi/18
     and rises back to wn_max at zero error, the opposite of Remark 1 (docs/paper-fidelity.md, defect 3).
+    "0.5 - |e|" subtracts an angle from a rate: the unwritten coefficient of |e| is 1 1/s (``slope_per_s``), a
+    rate that scales with the hull like wn_max (docs/paper-fidelity.md section 17); 1 is the paper's.
     """
     a = abs(err_rad)
     if a >= e_switch_rad:
         return wn_max_rad_s, 0.0
-    wn = wn_max_rad_s - a
+    wn = wn_max_rad_s - slope_per_s * a
     floor = WN_FLOOR_RATIO * wn_max_rad_s
-    if wn < floor:  # wn_max below pi/18 would give wn <= 0, a rudder of the wrong sign: held at a floor
+    if wn < floor:  # wn_max below slope pi/18 would give wn <= 0, a rudder of the wrong sign: held at a floor
         return floor, 0.0
-    return wn, -math.copysign(1.0, err_rad) * err_rate_rad_s
+    return wn, -slope_per_s * math.copysign(1.0, err_rad) * err_rate_rad_s
 
 
 def bandwidth_continuous(err_rad: float, err_rate_rad_s: float, wn_max_rad_s: float, wn_min_rad_s: float,
@@ -88,15 +90,18 @@ def feedback_control(k_row: tuple[float, float], e11_rad: float, e12_rad_s: floa
     return k_row[0] * e11_rad + k_row[1] * e12_rad_s
 
 
-def lyapunov_p(a: float, b: float) -> tuple[float, float, float]:
-    """Pointwise solution P = [[p11, p12], [p12, p22]] of A_c^T P + P A_c = -I for A_c = [[0,1],[-a,-b]].
+def lyapunov_p(a: float, b: float, q2_s2: float = 1.0) -> tuple[float, float, float]:
+    """Pointwise solution P = [[p11, p12], [p12, p22]] of A_c^T P + P A_c = -Q for A_c = [[0,1],[-a,-b]] (eq. 8).
 
     Eq. (8) is the differential Lyapunov equation; we use its frozen-time solution (P' neglected), which is
-    positive definite for a, b > 0: p12 = 1/(2a), p22 = (1 + 1/a)/(2b), p11 = b/(2a) + (1 + a)/(2b).
+    positive definite for a, b > 0: p12 = 1/(2a), p22 = (1/a + q2)/(2b), p11 = b/(2a) + (1 + a q2)/(2b). The
+    paper's Q is the identity, which weighs a course error (rad) against a yaw-rate error (rad/s) with an
+    unwritten q2 = 1 s^2; ``q2_s2`` makes that weight a time squared that scales with the hull (1 s^2 is the
+    paper's, docs/paper-fidelity.md section 17).
     """
     p12 = 0.5 / a
-    p22 = (1.0 + 1.0 / a) / (2.0 * b)
-    p11 = b / (2.0 * a) + (1.0 + a) / (2.0 * b)
+    p22 = (1.0 / a + q2_s2) / (2.0 * b)
+    p11 = b / (2.0 * a) + (1.0 + a * q2_s2) / (2.0 * b)
     return p11, p12, p22
 
 

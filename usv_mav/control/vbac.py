@@ -40,10 +40,13 @@ VBAC_PARAMS = ParamTable("vbac", [
           "Bandwidth for large course errors (eq. 17 rule; paper: 0.5)."),
     Param("wn_min_rad_s", "VB_WN_MIN", 0.5 - math.pi / 18.0, 0.001, 20.0, "rad/s",
           "Bandwidth at zero error, continuous mode only (Remark 1)."),
+    Param("wn_slope_per_s", "VB_WN_SLOPE", 1.0, 1e-6, 1e4, "1/s",
+          "Slope of the printed bandwidth rule wn = wn_max - slope abs(e) (eq. 17 text: 1, unwritten: a rate, so the "
+          "rule scales with the hull; printed mode only)."),
     deg("e_switch_deg", "VB_E_SW", 10.0, 0.1, 180.0, "deg",
         "Course error at which the bandwidth reaches wn_max (eq. 17 rule: pi/18)."),
     Param("bandwidth_mode", "VB_BW_MODE", "printed", kind="choice", choices=BANDWIDTH_MODES,
-          doc="printed: wn = 0.5 - |e| below pi/18 as under eq. 17; continuous: Remark 1's intent."),
+          doc="printed: wn = 0.5 - abs(e) below pi/18 as under eq. 17; continuous: Remark 1's intent."),
     Param("reference_mode", "VB_REF_MODE", "printed", kind="choice", choices=REFERENCE_MODES,
           doc="printed: x2d' = G1 x1_bar, x2d = G2 x1_bar, x1d = x1_bar; prefilter: all from 16/(s+4)^2."),
     Param("ref_wf_rad_s", "VB_REF_WF", 4.0, 0.001, 100.0, "rad/s", "Corner of G1, G2 and the pre-filter (paper: 4)."),
@@ -52,23 +55,26 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("delta", "VB_DELTA", 0.3, 0.0, 10.0, "-",
           "Modelling-error bound the design assumes, in g5 = Delta T / K (eqs. 21, 23; Section 5: 0.3)."),
     Param("nn_gamma", "VB_NN_GAMMA", 1e-4, 0.0, 1e4, "-", "RBF adaptation gain Gamma (eq. 22; Section 5: 1e-4)."),
-    Param("nn_kappa", "VB_NN_KAPPA", 0.01, 0.0, 1e3, "-", "RBF leakage kappa (eq. 22; Section 5: 0.01)."),
+    Param("nn_kappa", "VB_NN_KAPPA", 0.01, 0.0, 1e9, "-", "RBF leakage kappa (eq. 22; Section 5: 0.01)."),
+    Param("nn_x2_weight_s3", "VB_NN_X2W", 1.0, 0.0, 1e12, "s^3",
+          "Weight of the observer error x2~ against Theta_3 in eq. (22) (the paper adds them with an unwritten 1 "
+          "s^3: a time cubed, so it scales with the hull)."),
     Param("nn_n", "VB_NN_N", 7, 1, 64, "-", "Number of RBF centres (not in the paper).", kind="int"),
     deg("nn_span_deg_s", "VB_NN_SPAN", 20.0, 0.1, 500.0, "deg/s",
         "RBF centres spread over [-span, span] of yaw rate (not in the paper)."),
     deg("nn_width_deg_s", "VB_NN_WIDTH", 8.0, 0.01, 500.0, "deg/s", "RBF Gaussian width (not in the paper)."),
     Param("rb_gamma", "VB_RB_GAMMA", 0.2, 0.0, 1e4, "-", "Robust adaptation gain gamma (eq. 24; Section 5: 0.2)."),
-    Param("rb_iota", "VB_RB_IOTA", 0.001, 0.0, 1e3, "-", "Robust leakage iota (eq. 24; Section 5: 0.001)."),
-    Param("rb_width", "VB_RB_WIDTH", 0.05, 1e-6, 100.0, "-",
+    Param("rb_iota", "VB_RB_IOTA", 0.001, 0.0, 1e9, "-", "Robust leakage iota (eq. 24; Section 5: 0.001)."),
+    Param("rb_width", "VB_RB_WIDTH", 0.05, 1e-6, 1e9, "-",
           "Smoothing width of sgn(Theta_2) as tanh(Theta_2/width) (eq. 23; not in the paper)."),
     Param("shunt_a", "VB_SH_A", 1.0, 1e-3, 1e5, "-", "Shunting decay A (eq. 10; Section 5: 1)."),
     Param("shunt_b0", "VB_SH_B0", 1.0, 0.0, 1e5, "-",
           "Constant part of B = D = b0 + f + g (eq. 10; Section 5: 1)."),
-    deg("signal_unit_deg", "VB_SIG_UNIT", 57.29578, 1e-3, 100.0, "deg",
+    deg("signal_unit_deg", "VB_SIG_UNIT", 57.29578, 1e-3, 1e6, "deg",
         "Unit in which the unit-dependent eqs. (10) and (28, eps') read rudder signals: 57.29578 = radians."),
     Param("aux_c", "VB_AUX_C", 100.0, 0.01, 1e4, "1/s", "Auxiliary system c (eq. 26; Section 5: 100)."),
     Param("aux_k_ue", "VB_AUX_KUE", 100.0, 0.0, 1e4, "1/s", "Auxiliary gain k_ue (eq. 28; Section 5: 100)."),
-    Param("nu_lambda", "VB_NU_LAM", 0.4, 0.0, 1e3, "-", "Nussbaum adaptation lambda_eps (eq. 28; Section 5: 0.4)."),
+    Param("nu_lambda", "VB_NU_LAM", 0.4, 0.0, 1e9, "-", "Nussbaum adaptation lambda_eps (eq. 28; Section 5: 0.4)."),
     Param("nu_eps0", "VB_NU_EPS0", 1.8744, -100.0, 100.0, "-",
           "Initial Nussbaum argument eps0 (N(1.8744) = -1, so the rudder starts as g(v) = beta)."),
     Param("nu_freeze", "VB_NU_FREEZE", True, kind="bool",
@@ -78,6 +84,9 @@ VBAC_PARAMS = ParamTable("vbac", [
     Param("lyapunov_mode", "VB_P_MODE", "frozen", kind="choice", choices=LYAPUNOV_MODES,
           doc="P of Theta_2 (eq. 8): frozen = the pointwise solution for the current A_c(t) (P' neglected, the "
               "choice we made); fixed = the solution for the nominal A_c at wn_max, wn' = 0."),
+    Param("lyap_q2_s2", "VB_P_Q2", 1.0, 1e-9, 1e9, "s^2",
+          "Weight of the yaw-rate error in eq. (8)'s Q = diag(1, q2): the paper's Q = I is q2 = 1 s^2, unwritten; "
+          "a time squared, so it scales with the hull."),
     Param("servo_aware", "VB_SERVO", False, kind="bool",
           doc="The observer and the adaptive laws see the rudder the servo model (the vehicle's rudder rate "
               "limit and lag) says the boat has, not the command; W, omega and eps stop integrating while the "
@@ -300,6 +309,9 @@ class VbacConst(NamedTuple):
     kf_adapt: float
     srv_tau: float
     srv_extra_max: float
+    wn_slope: float
+    lyap_q2: float
+    nn_x2w: float
 
 
 def make_const(p, vehicle) -> VbacConst:
@@ -318,7 +330,7 @@ def make_const(p, vehicle) -> VbacConst:
         p.kf_course_noise_rad * p.kf_course_noise_rad, p.kf_rate_noise_rad_s * p.kf_rate_noise_rad_s,
         p.duty_target_rad_s, p.duty_tau_s, math.log(p.duty_min_scale), p.duty_servo_exp,
         p.kf_adapt_tau_s, p.servo_lag_adapt_s if p.servo_aware and vehicle.rudder_lag_s > 0.0 else 0.0,
-        p.servo_lag_max_ratio * float(vehicle.rudder_lag_s))
+        p.servo_lag_max_ratio * float(vehicle.rudder_lag_s), p.wn_slope_per_s, p.lyap_q2_s2, p.nn_x2_weight_s3)
 
 
 def linearize_nominal(mode: str, vehicle) -> bool:
@@ -422,16 +434,16 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
     x2g = kf[1] if kal else (x2h if est else x2)  # the yaw rate the time-varying gains are built on
     d_ff = kf[2] if c.kal_d else 0.0  # the filter's disturbance for u_dob with kalman_d
     if c.printed_bw:
-        wn, wn_dot = tlc.bandwidth_printed(e_bw, x2g, c.wn_max, c.e_switch)
+        wn, wn_dot = tlc.bandwidth_printed(e_bw, x2g, c.wn_max, c.e_switch, c.wn_slope)
     else:
         wn, wn_dot = tlc.bandwidth_continuous(e_bw, x2g, c.wn_max, c.wn_min, c.e_switch)
     a_cl, b_cl = tlc.closed_loop_coefficients(wn, wn_dot, c.zeta)
     k_row = tlc.feedback_gains(wn, wn_dot, c.zeta, x2g, K, T, al)
     if c.lyap_fixed:  # P of the nominal closed loop at wn_max (docs/paper-fidelity.md section 7)
         a0, b0 = tlc.closed_loop_coefficients(c.wn_max, 0.0, c.zeta)
-        _, p12, p22 = tlc.lyapunov_p(a0, b0)
+        _, p12, p22 = tlc.lyapunov_p(a0, b0, c.lyap_q2)
     else:  # the frozen-time solution for the current A_c(t)
-        _, p12, p22 = tlc.lyapunov_p(a_cl, max(b_cl, 0.05 * wn))
+        _, p12, p22 = tlc.lyapunov_p(a_cl, max(b_cl, 0.05 * wn), c.lyap_q2)
     hb = rbf.gaussian_basis(x2g, c.centres, c.width)
     delta = c.delta
     g5 = delta * T / K
@@ -503,7 +515,7 @@ def kernel_advance(c, s: tuple, n: int, h: float, x1: float, x2: float, tgt: flo
         else:
             x2h_dot, dh_dot = observer.observer_derivatives(x2h, dh, x2, us, k1, k2, K, T, al)
         x2_tilde = x2 - x2h
-        drive = 0.0 if limited else rbf.weight_drive(delta * th2, x2_tilde, gam)  # eq. (22), scalar form
+        drive = 0.0 if limited else rbf.weight_drive(delta * th2, c.nn_x2w * x2_tilde, gam)  # eq. (22), scalar form
         g_acc = decay * g_acc + h * drive
         wh = decay * wh + h * drive * hh
         if not limited:
