@@ -14,6 +14,10 @@ declared dimension is wrong breaks this, and in vbac six did (docs/paper-fidelit
   wn = 0.5 - |e|, the 1 s^2 of Q = I in eq. (8), the 1 s^3 with which eq. (22) adds x2~ to Theta_3, and the
   unit in which eqs. (10) and (28) read the rudder (rudder x time; the Nussbaum rate lambda then as tau^2).
 Each is now a parameter with its dimension, 1 (or the paper's unit) on lanxin, so nothing changes there.
+The same holds for the rudder: a hull whose rudder turns it m times harder per degree, with a limit and a rate
+m times smaller, has the same yaw accelerations; the rule gives it a rudder scale 1/m times, and a preset
+must fly the same change with m times less rudder travel (every controller passes; this checks the rudder
+exponents, e.g. ArduPilot's normalised gains per u_M).
 """
 
 from __future__ import annotations
@@ -27,20 +31,24 @@ from usv_mav.autopilot.presets import load_preset, load_vehicle
 from usv_mav.experiments.sim import run_inprocess
 
 K_SLOW = 20.0  # a 0.6 s hull made a 12 s one
+M_STRONG = 2.0  # and one whose rudder turns it twice as hard per degree, with half the rudder
 
 
-def _change(k: float) -> Scenario:
+def _change(k: float, m: float = 1.0) -> Scenario:
+    """The calm 10 deg change on lanxin made k times slower in time and m times stronger in rudder (K x m with
+    the rudder's limit and rate / m: the same yaw accelerations from a smaller rudder)."""
     base = load_scenario("realistic")
     v = base.vehicle
-    vehicle = v.replace("<slow hull>", K_per_s=v.K_per_s / k, T_s=v.T_s * k, alpha_s2_rad2=v.alpha_s2_rad2 * k * k)
+    vehicle = v.replace("<similar hull>", K_per_s=v.K_per_s * m / k, T_s=v.T_s * k,
+                        alpha_s2_rad2=v.alpha_s2_rad2 * k * k, rudder_max_deg=v.edge["rudder_max_deg"] / m)
     p = base.plant
-    plant = p.replace("<slow hull>", delta=0.0, heading_noise_deg=0.0, yaw_rate_noise_deg_s=0.0,
+    plant = p.replace("<similar hull>", delta=0.0, heading_noise_deg=0.0, yaw_rate_noise_deg_s=0.0,
                       rudder_lag_s=p.rudder_lag_s * k,
-                      rudder_rate_max_deg_s=p.edge["rudder_rate_max_deg_s"] / k,
+                      rudder_rate_max_deg_s=p.edge["rudder_rate_max_deg_s"] / (k * m),
                       plant_dt_s=p.plant_dt_s * k, sensor_delay_s=0.02 * k)
-    run = base.run.replace("<slow hull>", duration_s=100.0 * k, control_rate_hz=50.0 / k, target_course_deg=10.0,
+    run = base.run.replace("<similar hull>", duration_s=100.0 * k, control_rate_hz=50.0 / k, target_course_deg=10.0,
                            initial_course_deg=0.0)
-    return Scenario(f"step10-x{k:g}", "", vehicle, run, plant, {"kind": "none"}, base.source)
+    return Scenario(f"step10-x{k:g}-m{m:g}", "", vehicle, run, plant, {"kind": "none"}, base.source)
 
 
 @pytest.mark.parametrize("spec", ["vbac", "vbac-paper", ("vbac-tuned", "realistic"), "adrc", "pid-paper",
@@ -50,11 +58,14 @@ def test_a_preset_flies_a_time_dilated_hull_as_its_own_hull_on_a_slower_clock(sp
     preset = load_preset(name, entry)
     if entry:  # a tuned preset is stated for the plant it was tuned on; here for lanxin's model, as the others
         preset = dataclasses.replace(preset, design=load_vehicle("lanxin"))
-    fast, slow = _change(1.0), _change(K_SLOW)
+    fast = _change(1.0)
     a = run_inprocess(fast, preset, nominal=fast.controller_vehicle()).summary
-    b = run_inprocess(slow, preset, nominal=slow.controller_vehicle()).summary
-    # the same manoeuvre: overshoot within 0.5 deg of a 10 deg change, rudder travel within 10 %, ITAE within
-    # 10 % of k^2 times the design hull's (what "the same preset is right for a boat 20 times slower" means)
-    assert b["overshoot_deg"] == pytest.approx(a["overshoot_deg"], abs=0.5)
-    assert b["rudder_tv_deg"] == pytest.approx(a["rudder_tv_deg"], rel=0.10)
-    assert b["itae_deg_s2"] / K_SLOW ** 2 == pytest.approx(a["itae_deg_s2"], rel=0.10)
+    for k, m in ((K_SLOW, 1.0), (1.0, M_STRONG)):
+        other = _change(k, m)
+        b = run_inprocess(other, preset, nominal=other.controller_vehicle()).summary
+        # the same manoeuvre: overshoot within 0.5 deg of a 10 deg change, rudder travel (in units of the
+        # rudder's limit) within 10 %, ITAE within 10 % of k^2 times the design hull's (what "the same preset
+        # is right for a boat 20 times slower" means)
+        assert b["overshoot_deg"] == pytest.approx(a["overshoot_deg"], abs=0.5), (k, m)
+        assert b["rudder_tv_deg"] * m == pytest.approx(a["rudder_tv_deg"], rel=0.10), (k, m)
+        assert b["itae_deg_s2"] / k ** 2 == pytest.approx(a["itae_deg_s2"], rel=0.10), (k, m)
