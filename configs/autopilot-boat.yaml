@@ -55,6 +55,11 @@ servo:
 turn:
   rate_share: 0.5
   accel_share: 0.5
+# Yaw damper (docs/hulls.md): rudder against the yaw rate so that a hull whose rudder turns it faster than its
+# own damping settles it (tau < T) shows the controller the damping of the hull the presets were stated for
+# (T = tau, as lanxin). Nothing on a hull with tau = T. 0 = off.
+damper:
+  share: 1.0
 autopilot:
   start_mode: MANUAL             # with a ground station: arm and choose the mode from it
   start_armed: false

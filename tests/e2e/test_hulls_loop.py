@@ -45,9 +45,9 @@ def test_sitl_manoeuvre_tlog_identify_vehicle_file_course_change(tmp_path):
         res = run_inprocess(hulls.course_change("otter", step_deg, nominal, zz), load_preset("adrc"), nominal=nominal)
         j = hulls.judge(res, step_deg, tail_s)
         assert j["passed"], (step_deg, j)
-        # the product default on the boat config's course-change reference (docs/hulls.md), the same file
+        # the product default with the boat config's turn reference and yaw damper (docs/hulls.md), the same file
         res = run_inprocess(hulls.course_change("otter", step_deg, nominal, zz), load_preset("vbac"), nominal=nominal,
-                            service=hulls.boat_turn())
+                            service=hulls.boat_service())
         j = hulls.judge(res, step_deg, tail_s)
         assert j["passed"], ("vbac", step_deg, j)
 

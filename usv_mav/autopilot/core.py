@@ -21,6 +21,7 @@ from ..common.units import rad_to_deg, wrap_2pi
 from ..control import CONTROLLERS
 from . import jit
 from .chatter import CHATTER_MODES, ChatterWatch
+from .damper import damped_model, damped_rudder, damper_gain
 from .failsafe import ATTITUDE_REJECTS, StaleWatch, attitude_drop_reason
 from .manoeuvre import Manoeuvre, spec_error
 from .modes import BY_NAME, MODE_NAMES
@@ -87,10 +88,16 @@ class Autopilot:
 
     def _build(self, cls, params: ParamSet, vehicle: ParamSet | None = None):
         """A controller of ``cls`` on ``params`` and the vehicle model, on its compiled kernel when there is one."""
-        ctrl = cls(params, self.params.paramset("vehicle") if vehicle is None else vehicle)
+        ctrl = cls(params, self.model(vehicle))
         if self.compiled_kernels:
             jit.bind(ctrl)
         return ctrl
+
+    def model(self, vehicle: ParamSet | None = None) -> ParamSet:
+        """The model the controller and the course-change reference are told: the vehicle's (or ``vehicle``),
+        with the yaw damper folded in (usv_mav.autopilot.damper; the vehicle itself while YDMP_SHARE is 0)."""
+        v = self.params.paramset("vehicle") if vehicle is None else vehicle
+        return damped_model(v, damper_gain(self.params.paramset("damper"), v))
 
     def report(self, severity: str, text: str) -> None:
         """An event for the operator (STATUSTEXT on the ground-station link, a line on stderr)."""
@@ -179,6 +186,8 @@ class Autopilot:
                 jit.bind(self.controller)  # compiled only while its constants keep the types compiled for
         elif table == "vehicle":
             self.controller = self._build(type(self.controller), self.controller.p, ps)
+        elif table == "damper":  # the controller is told the damped model: built again on the new one
+            self.controller = self._build(type(self.controller), self.controller.p)
         elif table == "autopilot":
             if ps.target_course_rad != self.target_course_rad:
                 self.chatter.restart()
@@ -294,12 +303,15 @@ class Autopilot:
         steer_to = target
         turn = self.params.paramset("turn")
         if turn.rate_share > 0.0 and not guided:
-            steer_to = self.turn.reference(t_s, course_rad, yaw_rate_rad_s, target, turn,
-                                           self.params.paramset("vehicle"))
+            steer_to = self.turn.reference(t_s, course_rad, yaw_rate_rad_s, target, turn, self.model())
         else:
             self.turn.restart()
         cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, steer_to)
         rudder = cmd.rudder_rad
+        vehicle = self.params.paramset("vehicle")
+        k_d = damper_gain(self.params.paramset("damper"), vehicle)
+        if k_d > 0.0:
+            rudder = damped_rudder(rudder, yaw_rate_rad_s, k_d, vehicle.rudder_max_rad)
         if not (math.isfinite(rudder) and self.controller.state_is_sane()):
             self.faults += 1
             self.controller.reset()
@@ -309,6 +321,8 @@ class Autopilot:
         self.last_signals = {**cmd.signals, **nav_signals} if nav_signals else cmd.signals
         if steer_to is not target:
             self.last_signals = {**self.last_signals, "turn_ref_rad": steer_to}
+        if k_d > 0.0:
+            self.last_signals = {**self.last_signals, "damper_rad": -k_d * yaw_rate_rad_s}
         return rudder
 
 

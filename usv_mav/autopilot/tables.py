@@ -30,6 +30,7 @@ from ..common.params import Param, ParamSet, ParamTable, deg
 from ..control import CONTROLLERS
 from ..guidance import GUIDANCE_PARAMS
 from .chatter import CHATTER_PARAMS
+from .damper import DAMPER_PARAMS
 from .failsafe import FAILSAFE_PARAMS
 from .manoeuvre import MANOEUVRE_PARAMS
 from .mission import MISSION_PARAMS
@@ -155,6 +156,7 @@ SERVICE_TABLES += (VETTING_PARAMS, CHATTER_PARAMS)  # the ATTITUDE vetting and t
 SERVICE_TABLES += (MANOEUVRE_PARAMS,)
 SERVICE_TABLES += (MISSION_PARAMS, GUIDANCE_PARAMS)  # missions and path following (issue 14)
 SERVICE_TABLES += (TURN_PARAMS,)  # course changes on a turn the hull can make (issue 15)
+SERVICE_TABLES += (DAMPER_PARAMS,)  # the yaw damper: the hull's damping as the presets' hull's (issue 15)
 
 
 class ServoMap:

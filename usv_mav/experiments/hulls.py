@@ -94,17 +94,23 @@ def judge(result, step_deg: float, tail_s: float) -> dict:
 
 
 def boat_turn() -> dict:
-    """The course-change settings of the boat's service config (configs/autopilot-boat.yaml ``turn``): what the
-    daemon on a boat runs, and so what a course change is judged with."""
+    """The course-change reference of the boat's service config (configs/autopilot-boat.yaml ``turn``)."""
     return {"turn": dict(load_yaml(bundled_dir() / "autopilot-boat.yaml").get("turn") or {})}
+
+
+def boat_service() -> dict:
+    """The boat service config's course-change reference and yaw damper (configs/autopilot-boat.yaml ``turn``,
+    ``damper``): what the daemon on a boat runs, and so what a course change is judged with."""
+    doc = load_yaml(bundled_dir() / "autopilot-boat.yaml")
+    return {"turn": dict(doc.get("turn") or {}), "damper": dict(doc.get("damper") or {})}
 
 
 def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None = None) -> dict:
     """Identify ``hull`` from its identification manoeuvre (scenario ident-HULL: small steps, then the zig-zag
     30/30), then every preset (scaled to the identified model) on each course change of the true hull, with
-    the boat config's course-change settings (``service``: None = :func:`boat_turn`; {} = the defaults, a
-    step)."""
-    service = boat_turn() if service is None else service
+    the boat config's course-change settings (``service``: None = :func:`boat_service`; {} = the defaults, a
+    step, no damper)."""
+    service = boat_service() if service is None else service
     zz = load_scenario(f"ident-{hull}")
     f = identify.fit(manoeuvre_record(zz))
     nominal = identified_vehicle(f, rad_to_deg(zz.vehicle.rudder_max_rad))

@@ -1,0 +1,93 @@
+"""The yaw damper (usv_mav/autopilot/damper.py): rudder against the yaw rate so that a hull whose rudder turns it
+faster than its own damping settles it shows the controller lanxin's T = tau."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from sim_vehicle.scenario import load_scenario
+from usv_mav.autopilot.core import Autopilot, build_store
+from usv_mav.autopilot.damper import DAMPER_PARAMS, damped_model, damped_rudder, damper_gain
+from usv_mav.autopilot.presets import load_preset, load_vehicle
+from usv_mav.autopilot.scaling import hull_scales
+from usv_mav.autopilot.tables import SERVICE_TABLES
+from usv_mav.common.units import deg_to_rad
+from usv_mav.experiments import hulls
+from usv_mav.experiments.sim import run_inprocess
+
+ON = DAMPER_PARAMS.parse({"share": 1.0}, "t")
+
+
+def test_the_damped_model_has_the_time_scale_for_its_time_constant_and_the_same_scales():
+    otter = load_vehicle("otter")
+    tau, u_ref, u_m = hull_scales(otter)
+    k_d = damper_gain(ON, otter)
+    assert k_d == pytest.approx((otter.T_s / tau - 1.0) / otter.K_per_s)
+    assert k_d == pytest.approx(0.437, abs=0.002)  # rad of rudder per rad/s: 7.6 deg per 10 deg/s
+    d = damped_model(otter, k_d)
+    assert d.T_s == pytest.approx(tau) and d.K_per_s / d.T_s == pytest.approx(otter.K_per_s / otter.T_s)
+    assert d.alpha_s2_rad2 == pytest.approx(otter.alpha_s2_rad2 * d.T_s / otter.T_s)
+    assert hull_scales(d) == pytest.approx((tau, u_ref, u_m))  # so no preset's scaled gains move
+    assert damper_gain(DAMPER_PARAMS.parse({"share": 0.5}, "t"), otter) == pytest.approx(k_d / 2)
+    # nothing on a hull whose time constant is its time scale, nor while off
+    lanxin = load_vehicle("lanxin")
+    assert damper_gain(ON, lanxin) == 0.0 and damped_model(lanxin, 0.0) is lanxin
+    assert damper_gain(DAMPER_PARAMS.parse({}, "t"), otter) == 0.0
+    assert damped_rudder(deg_to_rad(30), -1.0, k_d, deg_to_rad(35)) == pytest.approx(deg_to_rad(35))
+
+
+def _autopilot(share: float, vehicle="otter") -> Autopilot:
+    sets = [t.parse({"share": share} if t.name == "damper" else {}, "t") for t in SERVICE_TABLES]
+    preset = load_preset("pid-tuned", "realistic")
+    ap = Autopilot(build_store(preset, load_vehicle(vehicle), service_sets=sets), preset)
+    ap.set_armed(True)
+    ap.set_mode("AUTO")
+    return ap
+
+
+def test_the_autopilot_adds_the_damping_tells_the_controller_and_leaves_manoeuvres_alone():
+    off, on = _autopilot(0.0), _autopilot(1.0)
+    otter = load_vehicle("otter")
+    k_d = damper_gain(ON, otter)
+    assert off.controller.vehicle == otter
+    assert on.controller.vehicle.T_s == pytest.approx(hull_scales(otter)[0])
+    r = deg_to_rad(5.0)
+    u_off = off.on_attitude(0.0, 0.0, r)
+    u_on = on.on_attitude(0.0, 0.0, r)
+    # the controller is a PID, whose rudder does not depend on the model it is told: the damper's part alone
+    assert u_on == pytest.approx(u_off - k_d * r) and on.last_signals["damper_rad"] == pytest.approx(-k_d * r)
+    assert "damper_rad" not in off.last_signals
+    # a manoeuvre's rudder is the manoeuvre's, damper or not
+    on.start_manoeuvre(kind="turning_circle", turn_deg=90.0, rudder_deg=20.0)
+    assert on.on_attitude(1.0, 0.0, r) == pytest.approx(deg_to_rad(20.0))
+    # a live YDMP_SHARE change builds the controller again on the model it now implies
+    off.params.set_edge("YDMP_SHARE", 1.0)
+    assert off.controller.vehicle.T_s == pytest.approx(hull_scales(otter)[0])
+    off.params.set_edge("YDMP_SHARE", 0.0)
+    assert off.controller.vehicle == otter
+
+
+def test_on_lanxin_the_damper_changes_nothing():
+    a, b = _autopilot(0.0, "lanxin"), _autopilot(1.0, "lanxin")
+    for k in range(50):
+        t, c, r = 0.02 * k, deg_to_rad(0.1 * k), deg_to_rad(math.sin(k))
+        assert a.on_attitude(t, c, r) == b.on_attitude(t, c, r)
+
+
+def test_the_tuned_adrc_settles_the_otter_with_the_damper_and_cycles_without():
+    """The tuned presets met only lanxin's T = tau; on the Otter (T 1 s, tau 0.52 s) the tuned ADRC
+    limit-cycles; with the damper making T = tau it settles (docs/hulls.md). The true model is told: the
+    question is the hull, not the identification."""
+    zz = load_scenario("ident-otter")
+    told = zz.controller_vehicle()
+    run = hulls.course_change("otter", 10.0, told, zz)
+    tuned = load_preset("adrc-tuned", "realistic")
+    tail_s = hulls.TAIL_S * hull_scales(told)[0] / hulls.REF_TAU_S
+    service = hulls.boat_service()
+    with_damper = hulls.judge(run_inprocess(run, tuned, nominal=told, service=service), 10.0, tail_s)
+    without = hulls.judge(run_inprocess(run, tuned, nominal=told, service={"turn": service["turn"]}), 10.0, tail_s)
+    assert service["damper"]["share"] == 1.0
+    assert with_damper["passed"] and with_damper["overshoot_share"] < 0.10
+    assert without["limit_cycle"] and not without["passed"]
