@@ -2,10 +2,10 @@
 """Any hull (issue 15): identification from each bundled hull's identification manoeuvre (scenario ident-HULL:
 four small-amplitude rudder steps, then the zig-zag 30/30), then every preset scaled to the
 identified model through a 10 deg and a 45 deg course change, on the course-change reference of the boat
-config (configs/autopilot-boat.yaml `turn`; --step: the target as a step instead); writes docs/hulls.json and
-prints a table.
+config (configs/autopilot-boat.yaml `turn`; --step: the target as a step instead) with its yaw damper
+(`damper`; --no-damper: without); writes docs/hulls.json and prints a table.
 
-    python tools/hulls.py [--hulls lanxin,otter,mariner] [--json docs/hulls.json] [--step]
+    python tools/hulls.py [--hulls lanxin,otter,mariner] [--json docs/hulls.json] [--step] [--no-damper]
 """
 
 import argparse
@@ -27,12 +27,18 @@ def main() -> int:
     ap.add_argument("--json", type=Path, default=ROOT / "docs" / "hulls.json")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--step", action="store_true", help="hand the controllers the new target as a step")
+    ap.add_argument("--no-damper", action="store_true", help="without the boat config's yaw damper")
     a = ap.parse_args()
     names = a.hulls.split(",")
     with ProcessPoolExecutor(a.jobs) as ex:
-        out = list(ex.map(partial(hulls.run_hull, service={} if a.step else None), names))
+        service = hulls.boat_service()
+        if a.step:
+            service.pop("turn")
+        if a.no_damper:
+            service.pop("damper")
+        out = list(ex.map(partial(hulls.run_hull, service=service), names))
     a.json.write_text(json.dumps(out, indent=1, default=float) + "\n")
-    print(f"course change: {'a step' if a.step else 'the boat config reference ' + str(out[0]['service'])}; "
+    print(f"course change: the boat config's {out[0]['service'] or 'nothing (a step, no damper)'}; "
           f"passed {sum(r['passed'] for h in out for r in h['rows'])} of {sum(len(h['rows']) for h in out)}")
     for h in out:
         t, fv, ci = h["true"], h["fit"], h["ci95"]
