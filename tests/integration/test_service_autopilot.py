@@ -48,8 +48,9 @@ def test_the_boat_configs_turn_reaches_the_core_and_a_live_trn_rate_change_takes
     cfg = load_service_config(configs_dir() / "autopilot-boat.yaml", vehicle="udpin:127.0.0.1:14551",
                               gcs_url="none", sets=[], params_file="")
     assert (cfg.store.get("TRN_RATE"), cfg.store.get("TRN_ACC")) == (0.5, 0.5)
+    assert cfg.store.get("YDMP_SHARE") == 1.0  # and the yaw damper (docs/hulls.md)
     ap, sitl = make_autopilot("autopilot.target_course_deg=40")  # the SITL config: a step
-    assert ap.params.get("TRN_RATE") == 0.0
+    assert ap.params.get("TRN_RATE") == 0.0 and ap.params.get("YDMP_SHARE") == 0.0
     ref = sitl.preset.build(sitl.store.paramset("vehicle"))
     assert ap.on_attitude(0.0, 0.0, 0.0) == ref.update(0.0, 0.0, 0.0, deg_to_rad(40.0)).rudder_rad
     ap.params.set_edge("TRN_RATE", 0.5, persist=False)  # as a PARAM_SET from a ground station

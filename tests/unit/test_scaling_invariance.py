@@ -26,29 +26,12 @@ import dataclasses
 
 import pytest
 
-from sim_vehicle.scenario import Scenario, load_scenario
 from usv_mav.autopilot.presets import load_preset, load_vehicle
+from usv_mav.experiments import hulls
 from usv_mav.experiments.sim import run_inprocess
 
 K_SLOW = 20.0  # a 0.6 s hull made a 12 s one
 M_STRONG = 2.0  # and one whose rudder turns it twice as hard per degree, with half the rudder
-
-
-def _change(k: float, m: float = 1.0) -> Scenario:
-    """The calm 10 deg change on lanxin made k times slower in time and m times stronger in rudder (K x m with
-    the rudder's limit and rate / m: the same yaw accelerations from a smaller rudder)."""
-    base = load_scenario("realistic")
-    v = base.vehicle
-    vehicle = v.replace("<similar hull>", K_per_s=v.K_per_s * m / k, T_s=v.T_s * k,
-                        alpha_s2_rad2=v.alpha_s2_rad2 * k * k, rudder_max_deg=v.edge["rudder_max_deg"] / m)
-    p = base.plant
-    plant = p.replace("<similar hull>", delta=0.0, heading_noise_deg=0.0, yaw_rate_noise_deg_s=0.0,
-                      rudder_lag_s=p.rudder_lag_s * k,
-                      rudder_rate_max_deg_s=p.edge["rudder_rate_max_deg_s"] / (k * m),
-                      plant_dt_s=p.plant_dt_s * k, sensor_delay_s=0.02 * k)
-    run = base.run.replace("<similar hull>", duration_s=100.0 * k, control_rate_hz=50.0 / k, target_course_deg=10.0,
-                           initial_course_deg=0.0)
-    return Scenario(f"step10-x{k:g}-m{m:g}", "", vehicle, run, plant, {"kind": "none"}, base.source)
 
 
 @pytest.mark.parametrize("spec", ["vbac", "vbac-paper", ("vbac-tuned", "realistic"), "adrc", "pid-paper",
@@ -58,10 +41,10 @@ def test_a_preset_flies_a_time_dilated_hull_as_its_own_hull_on_a_slower_clock(sp
     preset = load_preset(name, entry)
     if entry:  # a tuned preset is stated for the plant it was tuned on; here for lanxin's model, as the others
         preset = dataclasses.replace(preset, design=load_vehicle("lanxin"))
-    fast = _change(1.0)
+    fast = hulls.similar_change(1.0)
     a = run_inprocess(fast, preset, nominal=fast.controller_vehicle()).summary
     for k, m in ((K_SLOW, 1.0), (1.0, M_STRONG)):
-        other = _change(k, m)
+        other = hulls.similar_change(k, m)
         b = run_inprocess(other, preset, nominal=other.controller_vehicle()).summary
         # the same manoeuvre: overshoot within 0.5 deg of a 10 deg change, rudder travel (in units of the
         # rudder's limit) within 10 %, ITAE within 10 % of k^2 times the design hull's (what "the same preset

@@ -123,3 +123,24 @@ def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None =
             rows.append({"hull": hull, "controller": spec, "step_deg": step, **judge(res, step, TAIL_S * k)})
     return {"hull": hull, "service": service, "true": true_model(zz), "fit": f.values, "ci95": f.ci95,
             "tau_s": hull_scales(nominal)[0], "rows": rows, "nominal": dict(nominal.edge), "design": dict(load_vehicle("lanxin").edge)}
+
+
+def similar_change(k: float, m: float = 1.0) -> Scenario:
+    """The calm 10 deg change on lanxin (the ``realistic`` scenario's hull and steering gear, told its true
+    model) made k times slower in time (T x k, K / k, alpha x k^2, the gear's lag x k and rate / k, the loop and
+    the plant's step k times longer, a 20 ms delay x k) and m times stronger in rudder (K x m with the rudder's
+    limit and rate / m: the same yaw accelerations from a smaller rudder). A correctly scaled preset flies it
+    as on lanxin: the same overshoot, rudder travel / m and ITAE x k^2 (tests/unit/test_scaling_invariance.py,
+    tools/similarity.py)."""
+    base = load_scenario("realistic")
+    v = base.vehicle
+    vehicle = v.replace("<similar hull>", K_per_s=v.K_per_s * m / k, T_s=v.T_s * k,
+                        alpha_s2_rad2=v.alpha_s2_rad2 * k * k, rudder_max_deg=v.edge["rudder_max_deg"] / m)
+    p = base.plant
+    plant = p.replace("<similar hull>", delta=0.0, heading_noise_deg=0.0, yaw_rate_noise_deg_s=0.0,
+                      rudder_lag_s=p.rudder_lag_s * k,
+                      rudder_rate_max_deg_s=p.edge["rudder_rate_max_deg_s"] / (k * m),
+                      plant_dt_s=p.plant_dt_s * k, sensor_delay_s=0.02 * k)
+    run = base.run.replace("<similar hull>", duration_s=100.0 * k, control_rate_hz=50.0 / k, target_course_deg=10.0,
+                           initial_course_deg=0.0)
+    return Scenario(f"step10-x{k:g}-m{m:g}", "", vehicle, run, plant, {"kind": "none"}, base.source)

@@ -25,7 +25,7 @@ from .signing import load_key
 CONFIG_KEYS = ("description", "vehicle", "controller", "gains_scenario", "vehicle_model", "params_file",
                "fallback_controller", "link", "actuator", "servo", "autopilot", "failsafe",
                "gcs_url", "gcs_key_file", "gcs_sign_state_file", "gcs", "manoeuvre", "mission_file", "mission",
-               "guidance", "turn", "compiled_kernels", "realtime_priority")
+               "guidance", "turn", "damper", "compiled_kernels", "realtime_priority")
 COMPILED_KERNELS = ("auto", "on", "off")
 DEFAULT_VEHICLE_URL = "udpin:127.0.0.1:14551"
 DEFAULT_GCS_URL = "udpout:127.0.0.1:14550"  # where QGroundControl and MAVProxy listen
