@@ -63,17 +63,20 @@ def main() -> int:
     print(f"{a.campaign}, first {a.conditions} conditions (T {min(r['T_s'] for r in rows):.3g}-"
           f"{max(r['T_s'] for r in rows):.3g} s), each preset without / with the yaw damper")
     print("| preset | limit cycle | calm overshoot > 10 % of the change | ITAE with / without: median | "
-          "rudder travel with / without: median |")
-    print("|---|---|---|---|---|")
+          "rudder travel with / without: median | the same, T > 30 s: ITAE, travel |")
+    print("|---|---|---|---|---|---|")
     for n in names:
         off = [by[(i, n, False)] for i in range(a.conditions)]
         on = [by[(i, n, True)] for i in range(a.conditions)]
         pct = lambda xs, f: 100.0 * sum(f(x) for x in xs) / len(xs)  # noqa: E731
         ratio = statistics.median(b["itae"] / x["itae"] for x, b in zip(off, on))
         tv = statistics.median(b["tv"] / x["tv"] for x, b in zip(off, on) if x["tv"] > 0)
+        slow = [(x, b) for x, b in zip(off, on) if x["T_s"] > 30.0 and x["tv"] > 0]
+        slow_txt = (f"{statistics.median(b['itae'] / x['itae'] for x, b in slow):.2f}, "
+                    f"{statistics.median(b['tv'] / x['tv'] for x, b in slow):.2f} ({len(slow)})" if slow else "-")
         print(f"| {n} | {pct(off, lambda r: r['lc']):.0f} % -> {pct(on, lambda r: r['lc']):.0f} % | "
               f"{pct(off, lambda r: r['over'] > 0.1):.0f} % -> {pct(on, lambda r: r['over'] > 0.1):.0f} % | "
-              f"{ratio:.2f} | {tv:.2f} |")
+              f"{ratio:.2f} | {tv:.2f} | {slow_txt} |")
     return 0
 
 

@@ -91,3 +91,22 @@ def test_the_tuned_adrc_settles_the_otter_with_the_damper_and_cycles_without():
     assert service["damper"]["share"] == 1.0
     assert with_damper["passed"] and with_damper["overshoot_share"] < 0.10
     assert without["limit_cycle"] and not without["passed"]
+
+
+def test_a_restart_is_bumpless_in_the_sum_with_the_damper_on():
+    """A bumpless restart (a vehicle reboot, fresh ATTITUDE after the stale failsafe) starts the controller at
+    its own part of the last rudder, the sum less the damper's -k_d r, so the rudder commanded goes on from
+    where it was."""
+    sets = [t.parse({"share": 1.0} if t.name == "damper" else {}, "t") for t in SERVICE_TABLES]
+    preset = load_preset("vbac")
+    ap = Autopilot(build_store(preset, load_vehicle("otter"), service_sets=sets), preset)
+    ap.set_armed(True)
+    ap.set_mode("AUTO")
+    r = deg_to_rad(6.0)
+    u = None
+    for k in range(100):
+        u = ap.on_attitude(0.02 * k, deg_to_rad(2.0), r)
+    k_d = damper_gain(ON, load_vehicle("otter"))
+    assert k_d * r > deg_to_rad(2.0)  # the damper's part is not small
+    ap.restart_controller(True, r)
+    assert ap.on_attitude(2.0, deg_to_rad(2.0), r) == pytest.approx(u, abs=deg_to_rad(0.5))

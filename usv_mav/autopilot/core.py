@@ -195,13 +195,19 @@ class Autopilot:
         elif table == "control":
             self.select_controller(ps.kind)
 
-    def restart_controller(self, resume: bool) -> None:
+    def restart_controller(self, resume: bool, yaw_rate_rad_s: float | None = None) -> None:
         """Reset the controller; with ``resume``, tell it the rudder it last commanded (or the failsafe's
-        neutral) so that a controller that can start bumplessly starts there."""
+        neutral) so that a controller that can start bumplessly starts there. With the yaw damper on, the
+        controller's part is that rudder plus k_d r (``yaw_rate_rad_s``: the measurement it restarts on; else the
+        last one), so the sum starts there."""
         self.controller.reset()
         self.turn.restart()
         if resume and self.last_command_rad is not None:
-            self.controller.resume_from(self.last_command_rad)
+            u = self.last_command_rad
+            r = yaw_rate_rad_s if yaw_rate_rad_s is not None else (
+                self.last_attitude[2] if self.last_attitude is not None else 0.0)
+            u += damper_gain(self.params.paramset("damper"), self.params.paramset("vehicle")) * r
+            self.controller.resume_from(u)
 
     def set_mode(self, mode: str) -> None:
         if mode not in BY_NAME:
@@ -269,7 +275,7 @@ class Autopilot:
         """One measurement in, the rudder to command out (None: command nothing, the channel is released)."""
         last = self.last_attitude
         if last is not None and t_s < last[0]:
-            self.restart_controller(resume=True)  # the vehicle rebooted: start afresh from this measurement
+            self.restart_controller(True, yaw_rate_rad_s)  # the vehicle rebooted: afresh from this measurement
             self.resets += 1
         self.last_attitude = (t_s, course_rad, yaw_rate_rad_s)
         if not self.armed or not BY_NAME[self.mode].steers:
@@ -355,7 +361,7 @@ class Autopilot:
             self.controller.reset()
             self.report("warning", f"ATTITUDE {v.why}: controller reset")
         if self.att_watch.fresh(now_s):
-            self.restart_controller(resume=True)  # afresh from the first fresh measurement, from the neutral rudder
+            self.restart_controller(True, yaw_rate_rad_s)  # afresh from the first fresh measurement, from neutral
             self.attitude_stale = False
             self.report("notice", "ATTITUDE fresh again: controller reset, control resumed")
         rudder = self.on_attitude(t_s, yaw_rad, yaw_rate_rad_s)
