@@ -11,7 +11,9 @@ import pytest
 
 from tests.integration.test_campaign import _bad, small
 from usv_mav.autopilot.scaling import hull_scales
+from usv_mav.cli.sitl import main
 from usv_mav.common.configfiles import resolve
+from usv_mav.common.errors import ConfigError
 from usv_mav.experiments import fastsim
 from usv_mav.experiments.campaign import runner
 from usv_mav.experiments.campaign.spec import load_campaign
@@ -105,3 +107,26 @@ def test_every_controller_can_be_scaled_to_every_hull_of_the_first_300_condition
         told = spec.scenario(cond).controller_vehicle()
         for p in presets:
             p.params_for(told)  # raises ConfigError (one line) when a value leaves its range
+
+
+def test_a_campaign_runs_every_pair_with_its_service_settings(spec, tmp_path, capsys):
+    """``service`` (or ``usv-sitl campaign --service``): the boat config's yaw damper in every run of the
+    campaign; another digest (another campaign's rows); a bad value or table is one line."""
+    damped = load_campaign(spec.source, service={"damper": {"share": 1.0}})
+    assert damped.service == {"damper": {"share": 1.0}} and spec.service == {}
+    assert damped.digest() != spec.digest()
+    slow = _picked(spec)[-1]  # the slowest hull of the first 40: tau < T, so the damper acts
+    i = spec.controllers.index("adrc-tuned")
+    off, on = runner.run_pair(spec, slow, i), runner.run_pair(damped, slow, i)
+    assert off["itae_deg_s2"] != on["itae_deg_s2"] and off["rudder_tv_deg"] != on["rudder_tv_deg"]
+    fast = _picked(spec)[0]  # the fastest: tau = T, nothing to damp
+    assert runner.run_pair(spec, fast, i)["itae_deg_s2"] == runner.run_pair(damped, fast, i)["itae_deg_s2"]
+    with pytest.raises(ConfigError, match=r"service.damper: share = 5: expected a number in \[0, 1\]"):
+        load_campaign(spec.source, service={"damper": {"share": 5}})
+    with pytest.raises(ConfigError, match=r"service: unknown key 'dmp'; allowed: turn, damper"):
+        load_campaign(spec.source, service={"dmp": {"share": 1}})
+    for bad, says in (("damper", "--service 'damper': expected TABLE.KEY=VALUE"),
+                      ("damper.share=2", "service.damper: share = 2: expected a number in [0, 1]")):
+        assert main(["campaign", spec.source, "--out", str(tmp_path / "o"), "--service", bad, "--quiet"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and says in err, err

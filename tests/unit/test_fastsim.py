@@ -83,3 +83,19 @@ def test_the_cache_is_keyed_by_every_kernel_source():
     assert {"usv_mav.control.vbac", "usv_mav.control.rbf", "sim_vehicle.env", "sim_vehicle.disturbance",
             "usv_mav.autopilot.failsafe", "usv_mav.common.units", "usv_mav.control.base"} <= names
     assert len(fastsim.source_hash()) == 16
+
+
+@pytest.mark.parametrize("preset", ["vbac", "adrc-tuned", "pid-tuned", "cascade-tuned"])
+def test_compiled_equals_plain_with_the_yaw_damper(preset):
+    # the Otter (tau < T): the damper acts (k_d 0.44 rad per rad/s), the controller is told the damped model
+    from usv_mav.experiments import hulls
+
+    zz = load_scenario("ident-otter")
+    told = zz.controller_vehicle()
+    sc = hulls.course_change("otter", 45.0, told, zz).with_overrides(duration_s=20.0)
+    p = load_preset(preset, "realistic")
+    service = {"damper": {"share": 1.0}}
+    plain = run_inprocess(sc, p, nominal=told, service=service, compiled=False)
+    compiled = run_inprocess(sc, p, nominal=told, service=service, compiled=True)
+    _same(plain, compiled)
+    assert np.max(np.abs(compiled.trace["sig_damper_deg"])) > 1.0  # it did act

@@ -13,6 +13,8 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+import yaml
+
 from sim_vehicle.scenario import load_scenario
 
 from ..autopilot.presets import load_preset
@@ -145,6 +147,9 @@ def build_parser() -> OneLineParser:
     _add_backend_args(k, "")
     k.add_argument("--controllers", type=_csv_list, default=None,
                    help="run these controllers (NAME, NAME@ENTRY or PATH@ENTRY, comma-separated) instead of the spec's")
+    k.add_argument("--service", action="append", default=[], metavar="TABLE.KEY=VALUE",
+                   help="a service setting for every run, as the boat config's (turn.rate_share=0.5, damper.share=1); "
+                        "the rows are another campaign's")
     k.add_argument("--quiet", action="store_true", help="no progress bar")
     i = sub.add_parser("identify", help="fit K, T, alpha, rudder offset and steering gear of eq. (1) to a .tlog")
     i.add_argument("log", type=Path, help="a .tlog of a manoeuvre (ours: sitl.tlog; any ArduPilot boat's)")
@@ -346,8 +351,20 @@ def cmd_missions(args) -> int:
     return 0
 
 
+def _service_sets(items: list[str]) -> dict:
+    """``--service TABLE.KEY=VALUE`` items as {table: {key: value}} (checked by the spec's parameter tables)."""
+    out: dict = {}
+    for item in items:
+        key, eq, val = item.partition("=")
+        table, dot, name = key.partition(".")
+        if not (eq and dot and table and name and val):
+            raise UsageError(f"--service {item!r}: expected TABLE.KEY=VALUE, e.g. damper.share=1")
+        out.setdefault(table, {})[name] = yaml.safe_load(val)
+    return out
+
+
 def cmd_campaign(args) -> int:
-    spec = load_campaign(args.spec, args.controllers)
+    spec = load_campaign(args.spec, args.controllers, _service_sets(args.service))
     if args.address and args.backend != "ray":
         raise UsageError("--address: only with --backend ray")
     stats = campaign_runner.run_campaign(spec, args.out, args.backend, args.workers, args.address,

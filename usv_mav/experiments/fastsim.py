@@ -38,13 +38,13 @@ import numpy as np
 from sim_vehicle import disturbance as dist_mod
 from sim_vehicle import env as env_mod
 
-from ..autopilot import failsafe, jit
+from ..autopilot import damper, failsafe, jit
 from ..common import units
 from ..control import (adrc, base, cascade, estimator, observer, pid, rbf, reference, robust, saturation, servo,
                        shunting, tlc, vbac)
 
 KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, estimator, vbac, pid,
-                  cascade, adrc, env_mod, dist_mod, failsafe)
+                  cascade, adrc, env_mod, dist_mod, failsafe, damper)
 CONTROLLER_KERNELS = {cls: (mod.kernel_start, mod.kernel_advance, mod.kernel_output, mod.kernel_sane)
                       for cls, mod in ((vbac.VbacController, vbac), (pid.PidController, pid),
                                        (cascade.CascadeController, cascade), (adrc.AdrcController, adrc))}
@@ -84,12 +84,15 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
     drop_reason = failsafe.attitude_drop_reason
     plant_substep, measure, lumped = env_mod.plant_substep, env_mod.measure, env_mod.lumped_disturbance
     clamp_command = env_mod.clamp_command
+    damped_rudder = damper.damped_rudder
     sin_fill, ww_fill, gm_coeffs = dist_mod.sinusoid_fill, dist_mod.wind_wave_fill, dist_mod.gauss_markov_coefficients
     wrap = units.wrap_pi
 
     def drive(c, dt_int, max_gap, rate_max, n_steps, nsub, h, kt, g, T, alpha, delta, lag_a, rate_step, umax,
-              hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig):
-        out = np.empty((n_steps + 1, 8 + nsig))
+              hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig, k_d, u_told):
+        damped = k_d > 0.0   # the yaw damper (usv_mav.autopilot.damper): its rudder is one more signal
+        out = np.empty((n_steps + 1, 8 + nsig + (1 if damped else 0)))
+        u_d = 0.0
         hx1 = np.empty(delay + 1)
         hx2 = np.empty(delay + 1)
         hx1[0] = x1
@@ -124,6 +127,9 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
                 t_prev = obs_t
                 have_prev = True
                 rudder, s, sig = k_output(c, s, yaw, obs_x2, target)
+                if damped:  # as Autopilot.on_attitude: the controller's rudder plus -k_d r, held to the limit
+                    rudder = damped_rudder(rudder, obs_x2, k_d, u_told)
+                    u_d = -k_d * obs_x2
                 if not (math.isfinite(rudder) and k_sane(c, s)):
                     return out, k      # a controller fault: reset and fallback are the plain path's
             # -- the trace row (internal units; the caller converts to the edge) ------------------------------
@@ -138,6 +144,8 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
             row[7] = lumped(d, delta, x2, alpha, T)
             for j in range(nsig):
                 row[8 + j] = sig[j]
+            if damped:
+                row[8 + nsig] = u_d
             if k == n_steps:
                 break
             # -- the boat's step(rudder) ----------------------------------------------------------------------
@@ -204,12 +212,15 @@ def run(env, obs, ap, n_steps: int):
     Z = env._rng.standard_normal(n_steps * per_step) if per_step else np.zeros(1)
     lag_a, rate_step = env_mod.servo_constants(env._h, p.rudder_lag_s, p.rudder_rate_max_rad_s)
     fs = ap.params.paramset("failsafe")
+    told = ap.params.paramset("vehicle")
+    k_d = damper.damper_gain(ap.params.paramset("damper"), told)
     out, stop = driver(type(ctrl))(
         ctrl._c, float(ctrl.p.dt_internal_s), float(ctrl.p.max_gap_s), float(fs.rate_max_rad_s), n_steps, nsub,
         float(env._h), float(v.K_per_s / v.T_s), float(1.0 + p.delta), float(v.T_s), float(v.alpha_s2_rad2),
         float(p.delta), float(lag_a), float(rate_step), float(v.rudder_max_rad), hn, yn, dkind, dconst, b,
         env._delay_steps, Z, float(env.x1_rad), float(env.x2_rad_s), float(env._d), float(obs.t_s),
-        float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS))
+        float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
+        float(k_d), float(told.rudder_max_rad))
     if stop >= 0:
         return None
-    return out, ctrl.SIGNALS
+    return out, ctrl.SIGNALS + (("damper_rad",) if k_d > 0.0 else ())

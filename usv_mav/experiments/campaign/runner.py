@@ -84,9 +84,9 @@ def run_pair(spec: CampaignSpec, cond: Condition, ctrl_index: int, preset: Prese
         preset, tuned_on = load_spec(name, scen.name)
     else:
         tuned_on = None
-    s = run_inprocess(scen, preset).summary
+    s = run_inprocess(scen, preset, service=spec.service).summary
     calm_scen = calm_scenario(scen)
-    calm_run = run_inprocess(calm_scen, preset)
+    calm_run = run_inprocess(calm_scen, preset, service=spec.service)
     calm = calm_run.summary
     # The limit-cycle window is the last 40 % of the calm run (40 s of 100 s): a run made longer for a slow
     # hull (a campaign drawing run.duration_s with the hull's T) is judged over a window as much longer.

@@ -54,6 +54,7 @@ import numpy as np
 from sim_vehicle.disturbance import DISTURBANCES
 from sim_vehicle.env import MOTION_PARAMS, PLANT_PARAMS
 from sim_vehicle.scenario import RUN_PARAMS, Scenario, load_scenario
+from usv_mav.autopilot.tables import SERVICE_TABLES
 from usv_mav.autopilot.vehicle_model import VEHICLE_PARAMS
 
 from ...common.configfiles import load_yaml, mapping, resolve
@@ -64,7 +65,10 @@ from ..compare import load_spec
 from ..missions import bundled_plan
 
 SPEC_KEYS = ("description", "role", "seed", "conditions", "base", "nominal", "controllers", "reference", "vary",
-             "missions", "guidance")
+             "missions", "guidance", "service")
+# The autopilot-service tables a campaign may set for every run (as configs/autopilot-boat.yaml does on the boat):
+# the course-change reference and the yaw damper.
+SERVICE_KEYS = ("turn", "damper")
 ROLES = ("train", "heldout", "other")
 ROLE_STREAM = {"train": 0, "heldout": 1, "other": 2}
 NOMINAL = ("base", "true")
@@ -134,6 +138,7 @@ class CampaignSpec:
     vary: list             # of Variation, sorted by key
     raw: dict              # the parsed YAML (its hash identifies the spec's results)
     missions: list = field(default_factory=list)  # plan file paths (a mission campaign), else empty
+    service: dict = field(default_factory=dict)   # service tables for every run ({table: {key: value}})
 
     @property
     def tables(self) -> dict:
@@ -354,14 +359,21 @@ def _check_follows(vary: list, bases: dict, src: str, tables: dict = TABLES) -> 
                                   f"[{SPECIAL[v.key][0]:g}, {SPECIAL[v.key][1]:g}]")
 
 
-def load_campaign(name_or_path: str | os.PathLike, controllers: list[str] | None = None) -> CampaignSpec:
+def load_campaign(name_or_path: str | os.PathLike, controllers: list[str] | None = None,
+                  service: dict | None = None) -> CampaignSpec:
     """Load and validate a campaign spec (configs/campaigns/NAME.yaml or a path); ``controllers`` replaces its
-    list (and so its digest: the rows are another campaign's)."""
+    list and ``service`` is merged into its ``service`` tables (and so its digest: the rows are another
+    campaign's)."""
     path = resolve("campaigns", name_or_path)
     src = str(path)
     data = mapping(load_yaml(path), src, SPEC_KEYS)
     if controllers is not None:
         data["controllers"] = list(controllers)
+    if service:
+        merged = {t: dict(v or {}) for t, v in (data.get("service") or {}).items()}
+        for table, values in service.items():
+            merged.setdefault(table, {}).update(values)
+        data["service"] = merged
     raw = json.loads(json.dumps(data, default=str))
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -436,8 +448,21 @@ def load_campaign(name_or_path: str | os.PathLike, controllers: list[str] | None
         if not ok:
             raise ConfigError(f"{src}: vary.run.seed: a {role} campaign must draw its seeds (int or choice) from "
                               f"[{lo}, {hi}], so that train and heldout never share a realisation")
+    if missions and data.get("service"):
+        raise ConfigError(f"{src}: service: only in a course campaign (a mission run takes no service tables)")
     return CampaignSpec(path.stem, src, description, role, seed, n, bases, names, nominal, list(ctrls), reference,
-                        vary, raw, missions)
+                        vary, raw, missions, _service(data, src))
+
+
+def _service(data: dict, src: str) -> dict:
+    """The ``service`` key: {turn: {...}, damper: {...}}, each checked by its parameter table; {} if absent."""
+    raw = mapping(data.get("service") or {}, f"{src}: service", SERVICE_KEYS)
+    by_name = {t.name: t for t in SERVICE_TABLES}
+    out = {}
+    for table, values in raw.items():
+        by_name[table].parse(values, f"{src}: service.{table}")  # one line naming the key, the value, the range
+        out[table] = dict(values or {})
+    return out
 
 
 def _missions(data: dict, src: str) -> list[str]:
