@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""Which dimensionless number of a hull makes a preset fail (docs/hulls.md, "Why the rest fail"): the hull
+"""Which dimensionless number of a hull makes a preset fail (docs/hulls.md, "The yaw damper"): the hull
 judgement's course changes (usv_mav.experiments.hulls: calm, the hull's steering gear, 20 ms delay, the boat
-config's turn reference and yaw damper) on a bundled hull changed by --set, each preset scaled to the changed hull's true
-model (not an identified one: the question is the hull, not the fit).
+config's turn reference and yaw damper) on a bundled hull changed by --set, each preset scaled to the changed
+hull's true model (not an identified one: the question is the hull, not the fit).
 
     python tools/hull_variant.py --hull otter --presets adrc-tuned@realistic --steps 10 [--t-to-tau]
         [--set vehicle.alpha_s2_rad2=0.5] [--set plant.rudder_lag_s=0.05] [--step] [--no-damper]

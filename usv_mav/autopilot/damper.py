@@ -48,8 +48,8 @@ def damped_model(vehicle: ParamSet, k_d: float) -> ParamSet:
     if k_d <= 0.0:
         return vehicle
     g = 1.0 + vehicle.K_per_s * k_d
-    return vehicle.replace(f"<the told model with the yaw damper k_d {k_d:.4g} s folded in>", K_per_s=vehicle.K_per_s / g,
-                           T_s=vehicle.T_s / g, alpha_s2_rad2=vehicle.alpha_s2_rad2 / g)
+    return vehicle.replace(f"<the told model with the yaw damper k_d {k_d:.4g} s folded in>",
+                           K_per_s=vehicle.K_per_s / g, T_s=vehicle.T_s / g, alpha_s2_rad2=vehicle.alpha_s2_rad2 / g)
 
 
 def damped_rudder(rudder_rad: float, yaw_rate_rad_s: float, k_d: float, rudder_max_rad: float) -> float:

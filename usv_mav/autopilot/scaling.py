@@ -59,11 +59,15 @@ DIMENSIONS: dict[str, dict[str, tuple[float, float, float]]] = {
     "adrc": {"wo_rad_s": RATE, "wc_rad_s": RATE, "dt_internal_s": TIME, "max_gap_s": TIME},
     # vbac builds its feed-forward and feedback gains from the model (eqs. 16-18) and the bandwidth: only the
     # bandwidths, the reference filter, the observer (19), the adaptation rates (22), (24), (28), the
-    # shunting decay (10), the auxiliary system (26)-(28) and the RBF centres' yaw-rate span scale.
-    "vbac": {"wn_max_rad_s": RATE, "wn_min_rad_s": RATE, "wn_slope_per_s": RATE, "lyap_q2_s2": (0, 2, 0), "ref_wf_rad_s": RATE, "k1": RATE, "k2": RATE2,
-             "nn_gamma": ADAPT, "nn_kappa": LEAK, "nn_x2_weight_s3": (0, 3, 0), "nn_span_deg_s": RATE, "nn_width_deg_s": RATE,
-             "rb_gamma": ADAPT, "rb_iota": LEAK, "rb_width": THETA,
-             "shunt_a": RATE, "shunt_b0": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": (0, 2, 0), "signal_unit_deg": (1, 1, 0),
+    # shunting filter (10), the auxiliary system (26)-(28) and the RBF centres' yaw-rate span scale, and the
+    # constants the paper leaves without units: Theta_2 = e1^T P g2 is a time squared, so the laws it drives
+    # adapt as tau^-5, leak as tau^4 and are smoothed over tau^2 (docs/paper-fidelity.md section 17).
+    "vbac": {"wn_max_rad_s": RATE, "wn_min_rad_s": RATE, "wn_slope_per_s": RATE, "lyap_q2_s2": (0, 2, 0),
+             "ref_wf_rad_s": RATE, "k1": RATE, "k2": RATE2,
+             "nn_gamma": ADAPT, "nn_kappa": LEAK, "nn_x2_weight_s3": (0, 3, 0), "nn_span_deg_s": RATE,
+             "nn_width_deg_s": RATE, "rb_gamma": ADAPT, "rb_iota": LEAK, "rb_width": THETA,
+             "shunt_a": RATE, "shunt_b0": RATE, "aux_c": RATE, "aux_k_ue": RATE, "nu_lambda": (0, 2, 0),
+             "signal_unit_deg": (1, 1, 0),
              # the Kalman filter's random walks: a yaw rate's and a yaw acceleration's change per sqrt(s)
              "kf_rate_walk_deg_s": (0, -1.5, 0), "kf_d_walk_deg_s2": (0, -2.5, 0),
              "kf_adapt_tau_s": TIME, "duty_target_deg_s": RATE, "duty_tau_s": TIME, "servo_lag_adapt_s": TIME,

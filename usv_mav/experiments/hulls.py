@@ -122,7 +122,8 @@ def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None =
             res = run_inprocess(course_change(hull, step, nominal, zz), preset, nominal=nominal, service=service)
             rows.append({"hull": hull, "controller": spec, "step_deg": step, **judge(res, step, TAIL_S * k)})
     return {"hull": hull, "service": service, "true": true_model(zz), "fit": f.values, "ci95": f.ci95,
-            "tau_s": hull_scales(nominal)[0], "rows": rows, "nominal": dict(nominal.edge), "design": dict(load_vehicle("lanxin").edge)}
+            "tau_s": hull_scales(nominal)[0], "rows": rows, "nominal": dict(nominal.edge),
+            "design": dict(load_vehicle("lanxin").edge)}
 
 
 def similar_change(k: float, m: float = 1.0) -> Scenario:
