@@ -52,11 +52,7 @@ def main() -> int:
     zz = Scenario(zz.name, "", veh, zz.run, plant, zz.disturbance_spec, zz.source, hull=zz.hull)
     told = zz.controller_vehicle()
     k = hull_scales(told)[0] / hulls.REF_TAU_S
-    service = hulls.boat_service()
-    if a.step:
-        service.pop("turn")
-    if a.no_damper:
-        service.pop("damper")
+    service = hulls.boat_service(turn=not a.step, damper=not a.no_damper)
     print(f"{a.hull}: K {veh.K_per_s:.4g} 1/s, T {veh.T_s:.4g} s, alpha {veh.alpha_s2_rad2:.4g}, tau "
           f"{hull_scales(told)[0]:.4g} s, lag {plant.rudder_lag_s:g} s, rate {plant.edge['rudder_rate_max_deg_s']:g} "
           f"deg/s; {', '.join(sorted(service)) or 'a step, no damper'}")

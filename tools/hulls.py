@@ -31,11 +31,7 @@ def main() -> int:
     a = ap.parse_args()
     names = a.hulls.split(",")
     with ProcessPoolExecutor(a.jobs) as ex:
-        service = hulls.boat_service()
-        if a.step:
-            service.pop("turn")
-        if a.no_damper:
-            service.pop("damper")
+        service = hulls.boat_service(turn=not a.step, damper=not a.no_damper)
         out = list(ex.map(partial(hulls.run_hull, service=service), names))
     a.json.write_text(json.dumps(out, indent=1, default=float) + "\n")
     print(f"course change: the boat config's {out[0]['service'] or 'nothing (a step, no damper)'}; "

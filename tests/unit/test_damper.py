@@ -87,7 +87,8 @@ def test_the_tuned_adrc_settles_the_otter_with_the_damper_and_cycles_without():
     tail_s = hulls.TAIL_S * hull_scales(told)[0] / hulls.REF_TAU_S
     service = hulls.boat_service()
     with_damper = hulls.judge(run_inprocess(run, tuned, nominal=told, service=service), 10.0, tail_s)
-    without = hulls.judge(run_inprocess(run, tuned, nominal=told, service={"turn": service["turn"]}), 10.0, tail_s)
+    without = hulls.judge(run_inprocess(run, tuned, nominal=told, service=hulls.boat_service(damper=False)), 10.0,
+                          tail_s)
     assert service["damper"]["share"] == 1.0
     assert with_damper["passed"] and with_damper["overshoot_share"] < 0.10
     assert without["limit_cycle"] and not without["passed"]

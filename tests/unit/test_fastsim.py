@@ -9,7 +9,7 @@ from sim_vehicle.scenario import load_scenario
 from usv_mav.autopilot.presets import load_preset
 from usv_mav.common.configfiles import available
 from usv_mav.common.errors import UsageError
-from usv_mav.experiments import fastsim, sim
+from usv_mav.experiments import fastsim, hulls, sim
 from usv_mav.experiments.sim import run_inprocess
 
 pytestmark = pytest.mark.skipif(not fastsim.available(), reason="numba is in the test extra; CI runs this")
@@ -88,8 +88,6 @@ def test_the_cache_is_keyed_by_every_kernel_source():
 @pytest.mark.parametrize("preset", ["vbac", "adrc-tuned", "pid-tuned", "cascade-tuned"])
 def test_compiled_equals_plain_with_the_yaw_damper(preset):
     # the Otter (tau < T): the damper acts (k_d 0.44 rad per rad/s), the controller is told the damped model
-    from usv_mav.experiments import hulls
-
     zz = load_scenario("ident-otter")
     told = zz.controller_vehicle()
     sc = hulls.course_change("otter", 45.0, told, zz).with_overrides(duration_s=20.0)

@@ -121,8 +121,8 @@ def test_the_papers_design_overshoots_a_10_deg_step_and_not_the_same_change_on_t
     run = hulls.course_change("lanxin", 10.0, told, zz)
     preset = load_spec("vbac-paper", None)[0]
     step = run_inprocess(run, preset, nominal=told, service={})
-    turned = run_inprocess(run, preset, nominal=told, service=hulls.boat_turn())
-    assert hulls.boat_turn()["turn"]["rate_share"] > 0
+    turned = run_inprocess(run, preset, nominal=told, service=hulls.boat_service(damper=False))
+    assert hulls.boat_service(damper=False)["turn"]["rate_share"] > 0
     assert step.summary["overshoot_deg"] > 0.3 * 10.0
     assert turned.summary["overshoot_deg"] < 0.10 * 10.0
     # scored against the operator's target, not the reference: the reference is in the trace as a signal

@@ -93,11 +93,16 @@ class Autopilot:
             jit.bind(ctrl)
         return ctrl
 
+    def damper_gain_s(self, vehicle: ParamSet | None = None) -> float:
+        """The yaw damper's k_d [rad of rudder per rad/s] for the vehicle model (or ``vehicle``): 0 while off."""
+        return damper_gain(self.params.paramset("damper"),
+                           self.params.paramset("vehicle") if vehicle is None else vehicle)
+
     def model(self, vehicle: ParamSet | None = None) -> ParamSet:
         """The model the controller and the course-change reference are told: the vehicle's (or ``vehicle``),
         with the yaw damper folded in (usv_mav.autopilot.damper; the vehicle itself while YDMP_SHARE is 0)."""
         v = self.params.paramset("vehicle") if vehicle is None else vehicle
-        return damped_model(v, damper_gain(self.params.paramset("damper"), v))
+        return damped_model(v, self.damper_gain_s(v))
 
     def report(self, severity: str, text: str) -> None:
         """An event for the operator (STATUSTEXT on the ground-station link, a line on stderr)."""
@@ -206,7 +211,7 @@ class Autopilot:
             u = self.last_command_rad
             r = yaw_rate_rad_s if yaw_rate_rad_s is not None else (
                 self.last_attitude[2] if self.last_attitude is not None else 0.0)
-            u += damper_gain(self.params.paramset("damper"), self.params.paramset("vehicle")) * r
+            u += self.damper_gain_s() * r
             self.controller.resume_from(u)
 
     def set_mode(self, mode: str) -> None:
@@ -314,10 +319,9 @@ class Autopilot:
             self.turn.restart()
         cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, steer_to)
         rudder = cmd.rudder_rad
-        vehicle = self.params.paramset("vehicle")
-        k_d = damper_gain(self.params.paramset("damper"), vehicle)
-        if k_d > 0.0:
-            rudder = damped_rudder(rudder, yaw_rate_rad_s, k_d, vehicle.rudder_max_rad)
+        k_d_s = self.damper_gain_s()
+        if k_d_s > 0.0:
+            rudder = damped_rudder(rudder, yaw_rate_rad_s, k_d_s, self.params.paramset("vehicle").rudder_max_rad)
         if not (math.isfinite(rudder) and self.controller.state_is_sane()):
             self.faults += 1
             self.controller.reset()
@@ -327,8 +331,8 @@ class Autopilot:
         self.last_signals = {**cmd.signals, **nav_signals} if nav_signals else cmd.signals
         if steer_to is not target:
             self.last_signals = {**self.last_signals, "turn_ref_rad": steer_to}
-        if k_d > 0.0:
-            self.last_signals = {**self.last_signals, "damper_rad": -k_d * yaw_rate_rad_s}
+        if k_d_s > 0.0:
+            self.last_signals = {**self.last_signals, "damper_rad": -k_d_s * yaw_rate_rad_s}
         return rudder
 
 

@@ -30,10 +30,10 @@ A preset *tuned* in a scenario whose plant is not the model the controller was t
 hull with the modelling error Delta = D of the scenario folded in (eq. 1: K / (1 + D), T / (1 + D)). Told
 NAME's K, T and rudder limit, they are used as written (the tuning's own situation); told another model,
 that model is taken for the boat (an identified one is) and the numbers are scaled from the plant they were
-tuned on, not from the model that plant was mistaken for. The bundled ``*-tuned`` presets were tuned in scenarios with Delta =
-0.3 told lanxin's nominal model: scaled from the nominal one, their bandwidths came out 1.3x the tuned ones
-relative to the plant on an identified lanxin, and the tuned ADRC and cascade limit-cycled on their own hull
-(docs/hulls.md).
+tuned on, not from the model that plant was mistaken for. The bundled ``*-tuned`` presets were tuned in
+scenarios with Delta = 0.3 told lanxin's nominal model: scaled from the nominal one, their bandwidths came
+out 1.3x the tuned ones relative to the plant on an identified lanxin, and the tuned ADRC and cascade
+limit-cycled on their own hull (docs/hulls.md).
 """
 
 from __future__ import annotations

@@ -212,15 +212,14 @@ def run(env, obs, ap, n_steps: int):
     Z = env._rng.standard_normal(n_steps * per_step) if per_step else np.zeros(1)
     lag_a, rate_step = env_mod.servo_constants(env._h, p.rudder_lag_s, p.rudder_rate_max_rad_s)
     fs = ap.params.paramset("failsafe")
-    told = ap.params.paramset("vehicle")
-    k_d = damper.damper_gain(ap.params.paramset("damper"), told)
+    k_d = ap.damper_gain_s()
     out, stop = driver(type(ctrl))(
         ctrl._c, float(ctrl.p.dt_internal_s), float(ctrl.p.max_gap_s), float(fs.rate_max_rad_s), n_steps, nsub,
         float(env._h), float(v.K_per_s / v.T_s), float(1.0 + p.delta), float(v.T_s), float(v.alpha_s2_rad2),
         float(p.delta), float(lag_a), float(rate_step), float(v.rudder_max_rad), hn, yn, dkind, dconst, b,
         env._delay_steps, Z, float(env.x1_rad), float(env.x2_rad_s), float(env._d), float(obs.t_s),
         float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
-        float(k_d), float(told.rudder_max_rad))
+        float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad))
     if stop >= 0:
         return None
     return out, ctrl.SIGNALS + (("damper_rad",) if k_d > 0.0 else ())

@@ -93,16 +93,12 @@ def judge(result, step_deg: float, tail_s: float) -> dict:
             "rudder_tv_deg": s["rudder_tv_deg"], "passed": bool(over < OVERSHOOT_SHARE and not lc and settled)}
 
 
-def boat_turn() -> dict:
-    """The course-change reference of the boat's service config (configs/autopilot-boat.yaml ``turn``)."""
-    return {"turn": dict(load_yaml(bundled_dir() / "autopilot-boat.yaml").get("turn") or {})}
-
-
-def boat_service() -> dict:
+def boat_service(turn: bool = True, damper: bool = True) -> dict:
     """The boat service config's course-change reference and yaw damper (configs/autopilot-boat.yaml ``turn``,
-    ``damper``): what the daemon on a boat runs, and so what a course change is judged with."""
+    ``damper``; either left out on request): what the daemon on a boat runs, and so what a course change is
+    judged with."""
     doc = load_yaml(bundled_dir() / "autopilot-boat.yaml")
-    return {"turn": dict(doc.get("turn") or {}), "damper": dict(doc.get("damper") or {})}
+    return {name: dict(doc.get(name) or {}) for name, on in (("turn", turn), ("damper", damper)) if on}
 
 
 def run_hull(hull: str, presets=PRESETS, steps=STEPS_DEG, service: dict | None = None) -> dict:
