@@ -206,9 +206,18 @@ def cmd_run(args) -> int:
     if args.inprocess and scenario.run.duration_s <= 0:
         raise UsageError("--duration = 0: an in-process run needs a positive duration")
     report.prepare_run_dir(out)  # each run starts clean: two runs' files never mix
-    stopped_by: list[int] = []
-    if not args.inprocess:
-        _stop_on_signals(stopped_by)
+    if args.inprocess:
+        return _run(args, scenario, preset, out)
+    args.stop_request = sitl.StopRequest()
+    before = {sig: signal.signal(sig, args.stop_request) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _run(args, scenario, preset, out)
+    finally:  # a caller's (a test's) own Ctrl-C works again after the run
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def _run(args, scenario, preset, out: Path) -> int:
     if args.mission:
         pf = load_plan_file(missions.bundled_plan(args.mission))
         result = missions.run_mission(scenario, preset, pf, out, args,
@@ -237,20 +246,9 @@ def cmd_run(args) -> int:
           f"{s['steady_error_deg']:.3f} deg, overshoot {s['overshoot_deg']:.2f} deg, max |rudder| "
           f"{s['max_abs_rudder_deg']:.1f} deg{cut} -> {out}")
     if interrupted and scenario.run.duration_s > 0:
-        return 128 + (stopped_by[-1] if stopped_by else signal.SIGINT)  # what ran is written, but not all of it
+        signals = args.stop_request.signals
+        return 128 + (signals[0] if signals else signal.SIGINT)  # what ran is written, but not all of it
     return 0
-
-
-def _stop_on_signals(stopped_by: list[int]) -> None:
-    """SIGINT and SIGTERM end a SITL run the same way, with the results of what ran written: Ctrl-C in a
-    terminal, ``kill`` or a service manager. SIGINT is set explicitly, because a shell starts a background job
-    with SIGINT ignored, and Python keeps an ignored SIGINT ignored."""
-    def handler(signum, frame):
-        stopped_by.append(signum)
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
 
 
 def cmd_compare(args) -> int:

@@ -45,6 +45,7 @@ from . import report
 from .sim import RunResult, TraceRecorder, finish, trace_row
 
 STOP_WAIT_S = 5.0
+POLL_S = 0.05  # how often the run loop looks at both processes and at a stop request
 TOPOLOGIES = ("routed", "standalone")
 
 
@@ -169,6 +170,23 @@ def _write_inputs(d: Path, scenario: Scenario, preset: Preset, url: str, args) -
 
 
 # -- processes ------------------------------------------------------------------------------------------
+class StopRequest:
+    """A stop asked for by SIGINT or SIGTERM, as a signal handler (``signal.signal(SIGINT, stop)``) that only
+    records the signal; the run loop polls it and stops both processes. A handler that raises
+    KeyboardInterrupt instead can land inside ``subprocess.Popen.wait`` between its waitpid lock's
+    ``acquire`` and ``try``: the lock stays held, ``poll`` then says "running" forever and the stop's
+    ``wait`` blocks for good (CI saw a Ctrl-C run hang so). Pass it as ``args.stop_request``."""
+
+    def __init__(self) -> None:
+        self.signals: list[int] = []
+
+    def __call__(self, signum, frame) -> None:
+        self.signals.append(signum)
+
+    def __bool__(self) -> bool:
+        return bool(self.signals)
+
+
 class _Proc:
     def __init__(self, name: str, argv: list[str], log: Path) -> None:
         self.name = name
@@ -222,16 +240,17 @@ class _Proc:
 
 
 def _run_processes(vehicle_argv: list[str], autopilot_argv: list[str], d: Path, duration_s: float,
-                   relay_logs: bool = False):
-    """Start both, wait for the vehicle to finish or for Ctrl-C (KeyboardInterrupt: SIGINT, or SIGTERM as
-    ``usv-sitl`` maps it), always stop both; returns whether the run was interrupted (the traces then hold
-    what ran, and the result is built from them). ``relay_logs``: print what both processes say as it comes."""
+                   relay_logs: bool = False, stop: StopRequest | None = None):
+    """Start both, wait for the vehicle to finish or for a stop (``stop``, which ``usv-sitl`` sets on SIGINT
+    and SIGTERM; a library caller's Ctrl-C is a KeyboardInterrupt), always stop both; returns whether the
+    run was interrupted (the traces then hold what ran, and the result is built from them). ``relay_logs``:
+    print what both processes say as it comes."""
     ap = _Proc("usv-autopilot", autopilot_argv, d / "autopilot.log")
     veh = None
     interrupted = False
     try:
         veh = _Proc("sim-vehicle", vehicle_argv, d / "vehicle.log")
-        while True:
+        while not stop:
             if relay_logs:
                 for line in ap.new_lines() + veh.new_lines():
                     print(line, file=sys.stderr, flush=True)
@@ -247,10 +266,9 @@ def _run_processes(vehicle_argv: list[str], autopilot_argv: list[str], d: Path, 
                     raise UsvError(f"sim-vehicle stopped (exit status {rv}): {veh.last_line() or 'no output'} "
                                    f"(log: {veh.log})")
                 break
-            try:
-                veh.p.wait(0.05)
-            except subprocess.TimeoutExpired:
-                pass
+            time.sleep(POLL_S)
+        else:
+            interrupted = True
     except KeyboardInterrupt:
         interrupted = True  # the results of what ran are written, marked interrupted
     finally:
@@ -455,7 +473,8 @@ def run_sitl(scenario: Scenario, preset: Preset, out_dir: Path | None, args=None
         if realtime:
             _say_where(scenario, preset, gcs_url, _topology(args), base if out_dir is not None else None)
         try:
-            interrupted = _run_processes(vehicle_argv, autopilot_argv, d, duration, relay_logs=realtime)
+            interrupted = _run_processes(vehicle_argv, autopilot_argv, d, duration, relay_logs=realtime,
+                                         stop=_opt(args, "stop_request"))
         finally:
             fault_stats = relay.stop() if relay is not None else None
             router_stats = router.stop() if router is not None else None
