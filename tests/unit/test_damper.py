@@ -7,9 +7,10 @@ import math
 
 import pytest
 
-from sim_vehicle.scenario import load_scenario
+from sim_vehicle.scenario import Scenario, load_scenario
 from usv_mav.autopilot.core import Autopilot, build_store
-from usv_mav.autopilot.damper import DAMPER_PARAMS, damped_model, damped_rudder, damper_gain
+from usv_mav.autopilot.damper import (DAMPER_PARAMS, damped_model, damped_rudder, damper_filter_s, damper_gain,
+                                      filtered_rate)
 from usv_mav.autopilot.presets import load_preset, load_vehicle
 from usv_mav.autopilot.scaling import hull_scales
 from usv_mav.autopilot.tables import SERVICE_TABLES
@@ -111,3 +112,36 @@ def test_a_restart_is_bumpless_in_the_sum_with_the_damper_on():
     assert k_d * r > deg_to_rad(2.0)  # the damper's part is not small
     ap.restart_controller(True, r)
     assert ap.on_attitude(2.0, deg_to_rad(2.0), r) == pytest.approx(u, abs=deg_to_rad(0.5))
+
+
+def test_the_rate_filter_is_an_exact_first_order_lag_in_the_measurements_own_time():
+    mariner = load_vehicle("mariner")
+    tf_s = damper_filter_s(ON, mariner)
+    assert DAMPER_PARAMS.parse({}, "t").filter_share == 0.1
+    assert tf_s == pytest.approx(0.1 * hull_scales(mariner)[0])  # 1.7 s on the Mariner: a share of its tau
+    # a step of the rate, sampled at uneven times: after t the filter holds 1 - exp(-t / T_f) of it
+    rf, t = 0.0, 0.0
+    for dt in (0.1, 0.3, 0.05, 0.55, 1.0):
+        rf = filtered_rate(rf, 1.0, dt, tf_s)
+        t += dt
+    assert rf == pytest.approx(1.0 - math.exp(-t / tf_s), rel=1e-12)
+    assert filtered_rate(0.3, 1.0, 0.0, tf_s) == 0.3  # a repeated time moves nothing
+    assert filtered_rate(0.3, 1.0, 0.1, 0.0) == 1.0  # YDMP_TF 0: the raw measurement
+
+
+def test_the_filter_keeps_the_yaw_rate_sensors_noise_off_the_rudder():
+    """On the Mariner (k_d 28.6 s: 8.6 deg of rudder per 0.3 deg/s of yaw-rate noise, the identification
+    manoeuvre's sensor) the raw damper turns the gyro's noise into rudder travel; the default filter takes most
+    of it off. (The target as a step, so that the loop runs compiled; the calm judgement with the default
+    filter is tools/hulls.py's and test_the_tuned_adrc_settles_the_otter_with_the_damper_and_cycles_without.)"""
+    zz = load_scenario("ident-mariner")
+    told = zz.controller_vehicle()
+    calm = hulls.course_change("mariner", 10.0, told, zz)
+    noisy = Scenario(calm.name, "", calm.vehicle, calm.run, zz.plant, calm.disturbance_spec, calm.source,
+                     hull=calm.hull)
+    vbac = load_preset("vbac")
+    boat = hulls.boat_service(turn=False)
+    raw = {**boat, "damper": {**boat["damper"], "filter_share": 0.0}}
+    tv = {name: run_inprocess(noisy, vbac, nominal=told, service=svc).summary["rudder_tv_deg"]
+          for name, svc in (("raw", raw), ("filtered", boat))}
+    assert tv["filtered"] < 0.5 * tv["raw"]

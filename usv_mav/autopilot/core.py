@@ -21,7 +21,7 @@ from ..common.units import rad_to_deg, wrap_2pi
 from ..control import CONTROLLERS
 from . import jit
 from .chatter import CHATTER_MODES, ChatterWatch
-from .damper import damped_model, damped_rudder, damper_gain
+from .damper import damped_model, damped_rudder, damper_filter_s, damper_gain, filtered_rate
 from .failsafe import ATTITUDE_REJECTS, StaleWatch, attitude_drop_reason
 from .manoeuvre import Manoeuvre, spec_error
 from .modes import BY_NAME, MODE_NAMES
@@ -70,6 +70,7 @@ class Autopilot:
         self.last_command_rad: float | None = None
         self.last_target_rad: float | None = None
         self.last_signals: dict[str, float] = {}
+        self.damper_rate: tuple[float, float] | None = None  # (t_s, the damper's filtered yaw rate [rad/s])
         self.resets = 0   # vehicle time went backwards
         self.faults = 0   # controller produced a non-finite or insane state: neutral rudder, reset
         self.att_watch = StaleWatch()
@@ -207,6 +208,7 @@ class Autopilot:
         last one), so the sum starts there."""
         self.controller.reset()
         self.turn.restart()
+        self.damper_rate = None  # the damper's filter starts again on the next measurement
         if resume and self.last_command_rad is not None:
             u = self.last_command_rad
             r = yaw_rate_rad_s if yaw_rate_rad_s is not None else (
@@ -321,7 +323,8 @@ class Autopilot:
         rudder = cmd.rudder_rad
         k_d_s = self.damper_gain_s()
         if k_d_s > 0.0:
-            rudder = damped_rudder(rudder, yaw_rate_rad_s, k_d_s, self.params.paramset("vehicle").rudder_max_rad)
+            rate_f = self._damper_rate(t_s, yaw_rate_rad_s)
+            rudder = damped_rudder(rudder, rate_f, k_d_s, self.params.paramset("vehicle").rudder_max_rad)
         if not (math.isfinite(rudder) and self.controller.state_is_sane()):
             self.faults += 1
             self.controller.reset()
@@ -332,8 +335,18 @@ class Autopilot:
         if steer_to is not target:
             self.last_signals = {**self.last_signals, "turn_ref_rad": steer_to}
         if k_d_s > 0.0:
-            self.last_signals = {**self.last_signals, "damper_rad": -k_d_s * yaw_rate_rad_s}
+            self.last_signals = {**self.last_signals, "damper_rad": -k_d_s * rate_f}
         return rudder
+
+    def _damper_rate(self, t_s: float, yaw_rate_rad_s: float) -> float:
+        """The yaw rate the damper feeds back: the measurement through YDMP_TF's low-pass, stepped by the
+        measurements' own clock (the raw one on the first after a restart)."""
+        prev = self.damper_rate
+        rate_f = yaw_rate_rad_s if prev is None else filtered_rate(
+            prev[1], yaw_rate_rad_s, t_s - prev[0],
+            damper_filter_s(self.params.paramset("damper"), self.params.paramset("vehicle")))
+        self.damper_rate = (t_s, rate_f)
+        return rate_f
 
 
     # -- measurements in, decisions out (the same for the daemon and the in-process simulation) --------

@@ -84,15 +84,17 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
     drop_reason = failsafe.attitude_drop_reason
     plant_substep, measure, lumped = env_mod.plant_substep, env_mod.measure, env_mod.lumped_disturbance
     clamp_command = env_mod.clamp_command
-    damped_rudder = damper.damped_rudder
+    damped_rudder, filtered_rate = damper.damped_rudder, damper.filtered_rate
     sin_fill, ww_fill, gm_coeffs = dist_mod.sinusoid_fill, dist_mod.wind_wave_fill, dist_mod.gauss_markov_coefficients
     wrap = units.wrap_pi
 
     def drive(c, dt_int, max_gap, rate_max, n_steps, nsub, h, kt, g, T, alpha, delta, lag_a, rate_step, umax,
-              hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig, k_d, u_told):
+              hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig, k_d, u_told,
+              filter_s):
         damped = k_d > 0.0   # the yaw damper (usv_mav.autopilot.damper): its rudder is one more signal
         out = np.empty((n_steps + 1, 8 + nsig + (1 if damped else 0)))
         u_d = 0.0
+        rate_f = 0.0
         hx1 = np.empty(delay + 1)
         hx2 = np.empty(delay + 1)
         hx1[0] = x1
@@ -117,6 +119,8 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
                 yaw = wrap(obs_x1)
                 if drop_reason(yaw, obs_x2, 0, 0, 0, 0, rate_max) is not None:
                     return out, k      # a dropped measurement: the plain path decides from here
+                if damped:  # the damper's low-pass, as Autopilot._damper_rate (the raw rate at the start)
+                    rate_f = filtered_rate(rate_f, obs_x2, obs_t - t_prev, filter_s) if have_prev else obs_x2
                 restart, n, hc = call_plan(have_prev, t_prev, obs_t, max_gap, dt_int)
                 if restart:
                     if have_prev:
@@ -128,8 +132,8 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
                 have_prev = True
                 rudder, s, sig = k_output(c, s, yaw, obs_x2, target)
                 if damped:  # as Autopilot.on_attitude: the controller's rudder plus -k_d r, held to the limit
-                    rudder = damped_rudder(rudder, obs_x2, k_d, u_told)
-                    u_d = -k_d * obs_x2
+                    rudder = damped_rudder(rudder, rate_f, k_d, u_told)
+                    u_d = -k_d * rate_f
                 if not (math.isfinite(rudder) and k_sane(c, s)):
                     return out, k      # a controller fault: reset and fallback are the plain path's
             # -- the trace row (internal units; the caller converts to the edge) ------------------------------
@@ -219,7 +223,8 @@ def run(env, obs, ap, n_steps: int):
         float(p.delta), float(lag_a), float(rate_step), float(v.rudder_max_rad), hn, yn, dkind, dconst, b,
         env._delay_steps, Z, float(env.x1_rad), float(env.x2_rad_s), float(env._d), float(obs.t_s),
         float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
-        float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad))
+        float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad),
+        float(damper.damper_filter_s(ap.params.paramset("damper"), ap.params.paramset("vehicle"))))
     if stop >= 0:
         return None
     return out, ctrl.SIGNALS + (("damper_rad",) if k_d > 0.0 else ())
