@@ -181,6 +181,54 @@ def test_sigkill_halfway_then_resume_loses_nothing_and_duplicates_nothing(tmp_pa
     assert (out / "runs.parquet").read_bytes() == (ref / "runs.parquet").read_bytes()
 
 
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_halfway_stops_the_pool_writes_what_finished_and_a_resume_completes(tmp_path, sig):
+    """SIGTERM (a service manager) and SIGINT (Ctrl-C) stop a pooled campaign the same way: the handler only
+    records the signal, the wait loop stops at its next poll, the finished rows are on disk, the workers are
+    gone, exit status 130; a resume computes the rest."""
+    spec_path = small(tmp_path, n=40)
+    total = 80
+    out = tmp_path / "stopped"
+    parts = out / "parts"
+    proc = subprocess.Popen([*SITL, "campaign", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"],
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if parts.is_dir() and any(p.startswith("part-") for p in os.listdir(parts)):
+                break
+            time.sleep(0.005)
+        assert proc.poll() is None, "the campaign finished before it could be stopped"
+        assert len(_in_group(proc.pid)) >= 3  # the campaign and its two workers
+        proc.send_signal(sig)  # to the campaign alone: its workers ignore SIGINT and are the pool's to stop
+        _, err = proc.communicate(timeout=60)
+        left = _in_group(proc.pid)  # the pool's workers share the campaign's process group
+    finally:
+        finish(proc)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "usv-sitl: interrupted"
+    assert left == []
+    partial = read_rows(out)
+    assert 8 <= len(partial) < total and not (out / "runs.parquet").exists()
+    resumed = run_campaign(load_campaign(spec_path), out, workers=2, progress=False)
+    assert resumed["computed"] == total - len(partial) and len(read_final(out)) == total
+
+
+def _in_group(pgid: int) -> list[int]:
+    """Live processes of the process group ``pgid`` (from /proc/PID/stat: state, ppid, pgrp after the name)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                pids.append(int(d.name))
+    return pids
+
+
 def test_the_campaign_command_writes_parquet_summary_and_figures(tmp_path, capsys):
     out = tmp_path / "o"
     assert main(["campaign", str(small(tmp_path, n=3)), "--out", str(out), "--quiet", "--workers", "1"]) == 0
