@@ -5,7 +5,7 @@ decisions hand the run over to the plain path; without numba everything still ru
 import numpy as np
 import pytest
 
-from sim_vehicle.scenario import load_scenario
+from sim_vehicle.scenario import Scenario, load_scenario
 from usv_mav.autopilot.presets import load_preset
 from usv_mav.common.configfiles import available
 from usv_mav.common.errors import UsageError
@@ -97,3 +97,24 @@ def test_compiled_equals_plain_with_the_yaw_damper(preset):
     compiled = run_inprocess(sc, p, nominal=told, service=service, compiled=True)
     _same(plain, compiled)
     assert np.max(np.abs(compiled.trace["sig_damper_deg"])) > 1.0  # it did act
+
+
+@pytest.mark.parametrize("preset", ["vbac", "adrc-tuned", "pid-tuned", "cascade-tuned"])
+def test_compiled_equals_plain_with_the_boat_configs_turn_reference_and_damper(preset):
+    # the boat config's course change (the judgement's, usv_mav.experiments.hulls) with the gyro's noise and
+    # a sea: the reference and the damper both act
+    zz = load_scenario("ident-otter")
+    told = zz.controller_vehicle()
+    calm = hulls.course_change("otter", 45.0, told, zz)
+    sc = Scenario(calm.name, "", calm.vehicle, calm.run, zz.plant, {"kind": "wind_wave"}, calm.source,
+                  hull=calm.hull).with_overrides(duration_s=20.0)
+    p = load_preset(preset, "realistic")
+    service = hulls.boat_service()
+    assert service["turn"]["rate_share"] > 0.0 and service["damper"]["share"] > 0.0
+    plain = run_inprocess(sc, p, nominal=told, service=service, compiled=False)
+    before = sim.FALLBACKS["runs"]
+    compiled = run_inprocess(sc, p, nominal=told, service=service, compiled=True)
+    assert sim.FALLBACKS["runs"] == before  # it ran compiled to the end, not handed to the plain path
+    _same(plain, compiled)
+    ref = compiled.trace["sig_turn_ref_deg"]
+    assert 1.0 < ref[len(ref) // 8] < 40.0  # mid-turn the controller steers to the reference, not the target

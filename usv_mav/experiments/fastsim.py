@@ -39,12 +39,14 @@ from sim_vehicle import disturbance as dist_mod
 from sim_vehicle import env as env_mod
 
 from ..autopilot import damper, failsafe, jit
+from ..autopilot import turn as turn_mod
 from ..common import units
 from ..control import (adrc, base, cascade, estimator, observer, pid, rbf, reference, robust, saturation, servo,
                        shunting, tlc, vbac)
+from ..guidance import turn as turn_law
 
 KERNEL_MODULES = (units, base, observer, rbf, reference, robust, saturation, servo, shunting, tlc, estimator, vbac, pid,
-                  cascade, adrc, env_mod, dist_mod, failsafe, damper)
+                  cascade, adrc, env_mod, dist_mod, failsafe, damper, turn_law)
 CONTROLLER_KERNELS = {cls: (mod.kernel_start, mod.kernel_advance, mod.kernel_output, mod.kernel_sane)
                       for cls, mod in ((vbac.VbacController, vbac), (pid.PidController, pid),
                                        (cascade.CascadeController, cascade), (adrc.AdrcController, adrc))}
@@ -85,14 +87,22 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
     plant_substep, measure, lumped = env_mod.plant_substep, env_mod.measure, env_mod.lumped_disturbance
     clamp_command = env_mod.clamp_command
     damped_rudder, filtered_rate = damper.damped_rudder, damper.filtered_rate
+    turn_step = turn_law.turn_step
     sin_fill, ww_fill, gm_coeffs = dist_mod.sinusoid_fill, dist_mod.wind_wave_fill, dist_mod.gauss_markov_coefficients
     wrap = units.wrap_pi
 
     def drive(c, dt_int, max_gap, rate_max, n_steps, nsub, h, kt, g, T, alpha, delta, lag_a, rate_step, umax,
               hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig, k_d, u_told,
-              filter_s):
+              filter_s, turn_rate_max, turn_accel_max, turn_gain):
         damped = k_d > 0.0   # the yaw damper (usv_mav.autopilot.damper): its rudder is one more signal
-        out = np.empty((n_steps + 1, 8 + nsig + (1 if damped else 0)))
+        turned = turn_rate_max > 0.0  # the course-change reference (usv_mav.autopilot.turn): one more signal
+        i_turn = 8 + nsig
+        i_damp = i_turn + (1 if turned else 0)
+        out = np.empty((n_steps + 1, i_damp + (1 if damped else 0)))
+        steer = target
+        turn_course = 0.0
+        turn_rate = 0.0
+        turn_t = 0.0
         u_d = 0.0
         rate_f = 0.0
         hx1 = np.empty(delay + 1)
@@ -121,16 +131,25 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
                     return out, k      # a dropped measurement: the plain path decides from here
                 if damped:  # the damper's low-pass, as Autopilot._damper_rate (the raw rate at the start)
                     rate_f = filtered_rate(rate_f, obs_x2, obs_t - t_prev, filter_s) if have_prev else obs_x2
+                if turned:  # as CourseTurn.reference: from the measured course and rate at the first step
+                    if not have_prev:
+                        turn_course = yaw
+                        turn_rate = max(-turn_rate_max, min(turn_rate_max, obs_x2))
+                        turn_t = obs_t
+                    turn_course, turn_rate = turn_step(turn_course, turn_rate, target, obs_t - turn_t,
+                                                       turn_rate_max, turn_accel_max, turn_gain)
+                    turn_t = obs_t
+                    steer = turn_course
                 restart, n, hc = call_plan(have_prev, t_prev, obs_t, max_gap, dt_int)
                 if restart:
                     if have_prev:
                         return out, k  # a restart mid-run (bumpless or not) is the plain path's
-                    s = k_start(c, yaw, obs_x2, target)
+                    s = k_start(c, yaw, obs_x2, steer)
                 elif n:
-                    s = k_advance(c, s, n, hc, yaw, obs_x2, target)
+                    s = k_advance(c, s, n, hc, yaw, obs_x2, steer)
                 t_prev = obs_t
                 have_prev = True
-                rudder, s, sig = k_output(c, s, yaw, obs_x2, target)
+                rudder, s, sig = k_output(c, s, yaw, obs_x2, steer)
                 if damped:  # as Autopilot.on_attitude: the controller's rudder plus -k_d r, held to the limit
                     rudder = damped_rudder(rudder, rate_f, k_d, u_told)
                     u_d = -k_d * rate_f
@@ -148,8 +167,10 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
             row[7] = lumped(d, delta, x2, alpha, T)
             for j in range(nsig):
                 row[8 + j] = sig[j]
+            if turned:
+                row[i_turn] = steer
             if damped:
-                row[8 + nsig] = u_d
+                row[i_damp] = u_d
             if k == n_steps:
                 break
             # -- the boat's step(rudder) ----------------------------------------------------------------------
@@ -217,6 +238,9 @@ def run(env, obs, ap, n_steps: int):
     lag_a, rate_step = env_mod.servo_constants(env._h, p.rudder_lag_s, p.rudder_rate_max_rad_s)
     fs = ap.params.paramset("failsafe")
     k_d = ap.damper_gain_s()
+    turn = ap.params.paramset("turn")
+    rate_max, accel_max, gain = (turn_mod.turn_limits(turn, ap.model()) if turn.rate_share > 0.0
+                                 else (0.0, 0.0, 0.0))
     out, stop = driver(type(ctrl))(
         ctrl._c, float(ctrl.p.dt_internal_s), float(ctrl.p.max_gap_s), float(fs.rate_max_rad_s), n_steps, nsub,
         float(env._h), float(v.K_per_s / v.T_s), float(1.0 + p.delta), float(v.T_s), float(v.alpha_s2_rad2),
@@ -224,7 +248,8 @@ def run(env, obs, ap, n_steps: int):
         env._delay_steps, Z, float(env.x1_rad), float(env.x2_rad_s), float(env._d), float(obs.t_s),
         float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
         float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad),
-        float(damper.damper_filter_s(ap.params.paramset("damper"), ap.params.paramset("vehicle"))))
+        float(damper.damper_filter_s(ap.params.paramset("damper"), ap.params.paramset("vehicle"))),
+        float(rate_max), float(accel_max), float(gain))
     if stop >= 0:
         return None
-    return out, ctrl.SIGNALS + (("damper_rad",) if k_d > 0.0 else ())
+    return out, ctrl.SIGNALS + (("turn_ref_rad",) if rate_max > 0.0 else ()) + (("damper_rad",) if k_d > 0.0 else ())

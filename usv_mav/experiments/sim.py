@@ -168,9 +168,8 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
     when numba is missing or a kind has no kernels). A compiled run that reaches a decision of the autopilot
     other than "pass the measurement to the controller" is re-run here on the plain path (``replay``), or
     raises :class:`AutopilotIntervened` (``replay=False``: the tuner counts such a run as a blow-up); every
-    manoeuvre scenario runs on the plain path (the manoeuvre is a mode of the autopilot core), and so does a
-    run whose ``service`` values turn the course-change reference on (TRN_RATE > 0: a decision of the core;
-    the yaw damper is compiled).
+    manoeuvre scenario runs on the plain path (the manoeuvre is a mode of the autopilot core); the
+    course-change reference (``service`` TRN_RATE > 0) and the yaw damper are compiled.
     """
     run = scenario.run
     if run.duration_s <= 0:
@@ -179,8 +178,7 @@ def run_inprocess(scenario: Scenario, preset: Preset, controller: Controller | N
     n = int(round(run.duration_s / step_s))
     if compiled is not False and scenario.manoeuvre is None:
         env, ap, obs, info = _setup(scenario, preset, controller, step_s, nominal, service)
-        ok = fastsim.available() and fastsim.supports(ap.controller, env.disturbance) and \
-            ap.params.paramset("turn").rate_share == 0.0
+        ok = fastsim.available() and fastsim.supports(ap.controller, env.disturbance)
         if compiled and not ok:
             raise UsageError("compiled in-process run: numba is not installed (pip install 'usv-autopilot[fast]') "
                              f"or {ap.ctrl_kind}/{type(env.disturbance).__name__} has no kernels")
