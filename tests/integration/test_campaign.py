@@ -150,24 +150,33 @@ def test_a_resumed_campaign_only_computes_what_is_missing(tmp_path):
         run_campaign(other, tmp_path / "o", workers=1, progress=False)
 
 
+def _campaign_until_its_first_part(spec_path: Path, out: Path) -> subprocess.Popen:
+    """``usv-sitl campaign`` with 2 workers in its own session, returned the moment its first part file lands
+    (a few chunks of 10 done, most still to run); its stderr is a pipe."""
+    parts = out / "parts"
+    proc = subprocess.Popen([*SITL, "campaign", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"],
+                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 120.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        if parts.is_dir() and any(p.startswith("part-") for p in os.listdir(parts)):
+            break
+        time.sleep(0.005)
+    if proc.poll() is not None:
+        finish(proc)
+        raise AssertionError("the campaign finished before it could be stopped")
+    return proc
+
+
 def test_sigkill_halfway_then_resume_loses_nothing_and_duplicates_nothing(tmp_path):
     spec_path = small(tmp_path, n=40)
     total = 80
     ref = tmp_path / "ref"
     run_campaign(load_campaign(spec_path), ref, workers=2, progress=False)
     out = tmp_path / "killed"
-    parts = out / "parts"
-    proc = subprocess.Popen([*SITL, "campaign", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"],
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = _campaign_until_its_first_part(spec_path, out)
     try:
-        deadline = time.monotonic() + 120.0
-        # SIGKILL the whole process group the moment the first part file lands (a few chunks of 10 done)
-        while time.monotonic() < deadline and proc.poll() is None:
-            if parts.is_dir() and any(p.startswith("part-") for p in os.listdir(parts)):
-                break
-            time.sleep(0.005)
-        assert proc.poll() is None, "the campaign finished before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole process group
     finally:
         finish(proc)
     partial = read_rows(out)
@@ -189,17 +198,8 @@ def test_a_signal_halfway_stops_the_pool_writes_what_finished_and_a_resume_compl
     spec_path = small(tmp_path, n=40)
     total = 80
     out = tmp_path / "stopped"
-    parts = out / "parts"
-    proc = subprocess.Popen([*SITL, "campaign", str(spec_path), "--out", str(out), "--workers", "2", "--quiet"],
-                            env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = _campaign_until_its_first_part(spec_path, out)
     try:
-        deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and proc.poll() is None:
-            if parts.is_dir() and any(p.startswith("part-") for p in os.listdir(parts)):
-                break
-            time.sleep(0.005)
-        assert proc.poll() is None, "the campaign finished before it could be stopped"
         assert len(_in_group(proc.pid)) >= 3  # the campaign and its two workers
         proc.send_signal(sig)  # to the campaign alone: its workers ignore SIGINT and are the pool's to stop
         _, err = proc.communicate(timeout=60)
