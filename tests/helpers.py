@@ -127,6 +127,21 @@ def nvf(c: GcsClient, name: str, timeout: float = 5.0) -> float:
     return c.wait(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == name, timeout).value
 
 
+def nvf_settles(c: GcsClient, name: str, expected: float, tol: float, timeout: float = 5.0,
+                hold_s: float = 1.0) -> None:
+    """NAMED_VALUE_FLOAT ``name`` reaches ``expected`` (within ``tol``) within ``timeout`` and keeps it for
+    ``hold_s`` (two batches at GCS_NVF_HZ 2). A batch reports the last control step's values, so one sent
+    right after a command may still show what the step before it steered to (a CI run on a loaded machine
+    saw the previous target); a value applied twice, or never, fails either way."""
+    deadline = time.monotonic() + timeout
+    seen = []
+    while not seen or abs(seen[-1] - expected) > tol:
+        assert time.monotonic() < deadline, f"{name}: {seen} never reached {expected}"
+        seen.append(nvf(c, name, max(0.1, deadline - time.monotonic())))
+    later = [m.value for m in c.collect(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == name, hold_s)]
+    assert later and all(abs(v - expected) <= tol for v in later), f"{name}: {expected}, then {later}"
+
+
 def bandwidth(c: GcsClient) -> tuple[float, float]:
     """(w_n, e_course [deg]) from one NAMED_VALUE_FLOAT batch (one control step)."""
     wn = c.wait(lambda m: m.get_type() == "NAMED_VALUE_FLOAT" and m.name == "w_n")

@@ -16,7 +16,8 @@ import time
 
 import pytest
 
-from tests.helpers import START_S, Boat, bandwidth, cmd, heartbeat, is_t, nvf, read, statustext, until_barrier
+from tests.helpers import (START_S, Boat, bandwidth, cmd, heartbeat, is_t, nvf, nvf_settles, read, statustext,
+                           until_barrier)
 from usv_mav.mavlink.config import load_service_config
 from usv_mav.mavlink.gcs.metadata import GENERAL_PATH
 from usv_mav.mavlink.gcs.station import nvf_name
@@ -186,7 +187,7 @@ def test_duplicate_requests(boat):
     acks = [m for m in until_barrier(c, start) if m.get_type() == "COMMAND_ACK"]
     assert [a.command for a in acks] == [M.MAV_CMD_CONDITION_YAW]  # answered once
     c.mark()
-    assert nvf(c, "target") == pytest.approx(40.0, abs=1e-4)
+    nvf_settles(c, "target", 40.0, 1e-4)
     assert cmd(c, M.MAV_CMD_CONDITION_YAW, 10.0, 0, 0, 0).result == M.MAV_RESULT_ACCEPTED
 
 
@@ -200,11 +201,11 @@ def test_lost_command_ack_retransmission_acts_once(boat):
             for _ in range(2)]
     assert [a.result for a in acks] == [M.MAV_RESULT_ACCEPTED] * 2
     c.mark()
-    assert nvf(c, "target") == pytest.approx(35.0, abs=1e-4)  # 20 + 15, not 20 + 30
+    nvf_settles(c, "target", 35.0, 1e-4)  # 20 + 15, not 20 + 30
     # relative counter-clockwise (direction -1) from there
     assert cmd(c, M.MAV_CMD_CONDITION_YAW, 45.0, 0, -1, 1).result == M.MAV_RESULT_ACCEPTED
     c.mark()
-    assert nvf(c, "target") == pytest.approx(350.0, abs=1e-4)  # 35 - 45, as a compass course
+    nvf_settles(c, "target", 350.0, 1e-4)  # 35 - 45, as a compass course
     assert cmd(c, M.MAV_CMD_CONDITION_YAW, 10.0, 0, 0, 0).result == M.MAV_RESULT_ACCEPTED
 
 
@@ -234,7 +235,7 @@ def test_modes_arming_and_reports(boat):
     assert abs(held - course) < 0.5  # the course of the moment HOLD was entered (ATTITUDE relayed at 10 Hz)
     assert heartbeat(c, lambda m: m.custom_mode == 4).base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED
     c.mark()
-    assert nvf(c, "target") == pytest.approx(held, abs=0.05)  # HOLD tracks the held course, not AP_TARGET
+    nvf_settles(c, "target", held, 0.05)  # HOLD tracks the held course, not AP_TARGET
     c.send(M.MAVLink_set_mode_message(1, M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 0))  # the SET_MODE message
     assert c.wait(lambda m: m.get_type() == "COMMAND_ACK" and m.command == 11).result == M.MAV_RESULT_ACCEPTED
     statustext(c, "mode MANUAL")
