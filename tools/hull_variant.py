@@ -56,17 +56,13 @@ def main() -> int:
     print(f"{a.hull}: K {veh.K_per_s:.4g} 1/s, T {veh.T_s:.4g} s, alpha {veh.alpha_s2_rad2:.4g}, tau "
           f"{hull_scales(told)[0]:.4g} s, lag {plant.rudder_lag_s:g} s, rate {plant.edge['rudder_rate_max_deg_s']:g} "
           f"deg/s; {', '.join(sorted(service)) or 'a step, no damper'}")
-    print("| controller | step [deg] | ITAE [deg*s^2] | overshoot [% of step] | limit cycle | settled | rudder travel "
-          "[deg] | passed |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("\n".join(hulls.TABLE_HEADER))
     for spec in a.presets.split(","):
         preset, _ = load_spec(spec, None)
         for step in (float(s) for s in a.steps.split(",")):
             res = run_inprocess(hulls.course_change(a.hull, step, told, zz), preset, nominal=told, service=service)
             r = hulls.judge(res, step, hulls.TAIL_S * k)
-            print(f"| {spec} | {step:g} | {r['itae_deg_s2']:.1f} | {100 * r['overshoot_share']:.1f} | "
-                  f"{'yes' if r['limit_cycle'] else 'no'} | {'yes' if r['settled'] else 'no'} | "
-                  f"{r['rudder_tv_deg']:.0f} | {'yes' if r['passed'] else 'NO'} |")
+            print(hulls.table_row(spec, step, r))
     return 0
 
 

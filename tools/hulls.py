@@ -42,13 +42,9 @@ def main() -> int:
               f"{100 * (fv['K_per_s'] / t['K_per_s'] - 1):+.1f} %), T {fv['T_s']:.4g} (true {t['T_s']:.4g}, "
               f"{100 * (fv['T_s'] / t['T_s'] - 1):+.1f} %), alpha {fv['alpha_s2_rad2']:.4g} (true "
               f"{t['alpha_s2_rad2']:.4g}, {100 * (fv['alpha_s2_rad2'] / t['alpha_s2_rad2'] - 1):+.1f} %)")
-        print("| controller | step [deg] | ITAE [deg*s^2] | overshoot [% of step] | limit cycle | settled | rudder "
-              "travel [deg] | passed |")
-        print("|---|---|---|---|---|---|---|---|")
+        print("\n".join(hulls.TABLE_HEADER))
         for r in h["rows"]:
-            print(f"| {r['controller']} | {r['step_deg']:g} | {r['itae_deg_s2']:.1f} | {100 * r['overshoot_share']:.1f} | "
-                  f"{'yes' if r['limit_cycle'] else 'no'} | {'yes' if r['settled'] else 'no'} | "
-                  f"{r['rudder_tv_deg']:.0f} | {'yes' if r['passed'] else 'NO'} |")
+            print(hulls.table_row(r["controller"], r["step_deg"], r))
     return 0
 
 

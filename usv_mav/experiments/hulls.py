@@ -93,6 +93,18 @@ def judge(result, step_deg: float, tail_s: float) -> dict:
             "rudder_tv_deg": s["rudder_tv_deg"], "passed": bool(over < OVERSHOOT_SHARE and not lc and settled)}
 
 
+TABLE_HEADER = ("| controller | step [deg] | ITAE [deg*s^2] | overshoot [% of step] | limit cycle | settled | rudder "
+                "travel [deg] | passed |", "|---|---|---|---|---|---|---|---|")
+
+
+def table_row(controller: str, step_deg: float, judged: dict) -> str:
+    """One judged course change as a row under TABLE_HEADER (tools/hulls.py, tools/hull_variant.py)."""
+    r = judged
+    return (f"| {controller} | {step_deg:g} | {r['itae_deg_s2']:.1f} | {100 * r['overshoot_share']:.1f} | "
+            f"{'yes' if r['limit_cycle'] else 'no'} | {'yes' if r['settled'] else 'no'} | "
+            f"{r['rudder_tv_deg']:.0f} | {'yes' if r['passed'] else 'NO'} |")
+
+
 def boat_service(turn: bool = True, damper: bool = True) -> dict:
     """The boat service config's course-change reference and yaw damper (configs/autopilot-boat.yaml ``turn``,
     ``damper``; either left out on request): what the daemon on a boat runs, and so what a course change is
