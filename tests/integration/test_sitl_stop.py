@@ -11,6 +11,7 @@ import sys
 import threading
 import time
 
+from usv_mav.common.cli import StopRequest
 from usv_mav.experiments import sitl
 
 SLEEPER = [sys.executable, "-c", "import time; time.sleep(60)"]
@@ -33,7 +34,7 @@ def test_a_recorded_signal_stops_the_loop_and_both_processes(tmp_path, monkeypat
         started.append(self.p.pid)
 
     monkeypatch.setattr(sitl._Proc, "__init__", spy)
-    stop = sitl.StopRequest()
+    stop = StopRequest()
     assert not stop
     # the signal arrives while the loop runs, as Ctrl-C does, from outside the loop
     timer = threading.Timer(0.5, stop, args=(signal.SIGINT, None))
@@ -48,7 +49,7 @@ def test_a_recorded_signal_stops_the_loop_and_both_processes(tmp_path, monkeypat
 
 
 def test_a_stop_requested_before_the_loop_still_stops_at_once(tmp_path):
-    stop = sitl.StopRequest()
+    stop = StopRequest()
     stop(signal.SIGTERM, None)
     assert stop and stop.signals == [signal.SIGTERM]
     assert sitl._run_processes(SLEEPER, SLEEPER, tmp_path, 0.0, stop=stop) is True
@@ -56,4 +57,4 @@ def test_a_stop_requested_before_the_loop_still_stops_at_once(tmp_path):
 
 def test_without_a_stop_the_loop_waits_for_the_vehicle_to_finish(tmp_path):
     quick = [sys.executable, "-c", "pass"]
-    assert sitl._run_processes(quick, SLEEPER, tmp_path, 0.0, stop=sitl.StopRequest()) is False
+    assert sitl._run_processes(quick, SLEEPER, tmp_path, 0.0, stop=StopRequest()) is False

@@ -99,6 +99,10 @@ class Autopilot:
         return damper_gain(self.params.paramset("damper"),
                            self.params.paramset("vehicle") if vehicle is None else vehicle)
 
+    def damper_filter_s(self) -> float:
+        """The time constant [s] of the low-pass on the yaw rate the damper feeds back (YDMP_TF x tau)."""
+        return damper_filter_s(self.params.paramset("damper"), self.params.paramset("vehicle"))
+
     def model(self, vehicle: ParamSet | None = None) -> ParamSet:
         """The model the controller and the course-change reference are told: the vehicle's (or ``vehicle``),
         with the yaw damper folded in (usv_mav.autopilot.damper; the vehicle itself while YDMP_SHARE is 0)."""
@@ -342,9 +346,8 @@ class Autopilot:
         """The yaw rate the damper feeds back: the measurement through YDMP_TF's low-pass, stepped by the
         measurements' own clock (the raw one on the first after a restart)."""
         prev = self.damper_rate
-        rate_f = yaw_rate_rad_s if prev is None else filtered_rate(
-            prev[1], yaw_rate_rad_s, t_s - prev[0],
-            damper_filter_s(self.params.paramset("damper"), self.params.paramset("vehicle")))
+        rate_f = yaw_rate_rad_s if prev is None else filtered_rate(prev[1], yaw_rate_rad_s, t_s - prev[0],
+                                                                   self.damper_filter_s())
         self.damper_rate = (t_s, rate_f)
         return rate_f
 

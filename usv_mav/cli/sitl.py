@@ -18,7 +18,7 @@ import yaml
 from sim_vehicle.scenario import load_scenario
 
 from ..autopilot.presets import load_preset
-from ..common.cli import OneLineParser, integer, number, run_main
+from ..common.cli import OneLineParser, StopRequest, integer, number, run_main
 from ..common.configfiles import available, configs_dir
 from ..common.errors import UsageError
 from ..common.fileio import atomic_write_text, write_json
@@ -208,13 +208,11 @@ def cmd_run(args) -> int:
     report.prepare_run_dir(out)  # each run starts clean: two runs' files never mix
     if args.inprocess:
         return _run(args, scenario, preset, out)
-    args.stop_request = sitl.StopRequest()
-    before = {sig: signal.signal(sig, args.stop_request) for sig in (signal.SIGINT, signal.SIGTERM)}
+    args.stop_request = StopRequest().install()  # SIGINT, SIGTERM: the run stops, what ran is written
     try:
         return _run(args, scenario, preset, out)
     finally:  # a caller's (a test's) own Ctrl-C works again after the run
-        for sig, handler in before.items():
-            signal.signal(sig, handler)
+        args.stop_request.restore()
 
 
 def _run(args, scenario, preset, out: Path) -> int:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 from typing import Callable, Sequence
 
@@ -13,6 +14,42 @@ from .errors import UsageError, UsvError
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+
+
+class StopRequest:
+    """A stop asked for by SIGINT or SIGTERM: installed as their handler, it only records the signal, and the
+    loop that waits (the SITL run's, a pooled campaign's) polls it and stops at a point of its own. A handler
+    that raises KeyboardInterrupt instead can land inside ``subprocess.Popen.wait`` or
+    ``concurrent.futures.wait`` while they hold a lock: the lock stays held, and the stop then waits on it for
+    good (CI saw a Ctrl-C'd SITL run hang so). SIGINT is set explicitly, because a shell starts a background
+    job with SIGINT ignored."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.signals: list[int] = []
+        self._before: dict = {}
+
+    def __call__(self, signum, frame) -> None:
+        self.signals.append(signum)
+
+    def __bool__(self) -> bool:
+        return bool(self.signals)
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt here, at the caller's safe point, once a signal came."""
+        if self.signals:
+            raise KeyboardInterrupt
+
+    def install(self) -> "StopRequest":
+        """Become the SIGINT and SIGTERM handler (main thread only); :meth:`restore` puts the old ones back."""
+        self._before = {sig: signal.signal(sig, self) for sig in self.SIGNALS}
+        return self
+
+    def restore(self) -> None:
+        for sig, handler in self._before.items():
+            signal.signal(sig, handler)
+        self._before = {}
 
 
 class OneLineParser(argparse.ArgumentParser):

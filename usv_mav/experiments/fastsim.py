@@ -248,7 +248,7 @@ def run(env, obs, ap, n_steps: int):
         env._delay_steps, Z, float(env.x1_rad), float(env.x2_rad_s), float(env._d), float(obs.t_s),
         float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
         float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad),
-        float(damper.damper_filter_s(ap.params.paramset("damper"), ap.params.paramset("vehicle"))),
+        float(ap.damper_filter_s()),
         float(rate_max), float(accel_max), float(gain))
     if stop >= 0:
         return None

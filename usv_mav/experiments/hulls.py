@@ -97,9 +97,9 @@ TABLE_HEADER = ("| controller | step [deg] | ITAE [deg*s^2] | overshoot [% of st
                 "travel [deg] | passed |", "|---|---|---|---|---|---|---|---|")
 
 
-def table_row(controller: str, step_deg: float, judged: dict) -> str:
-    """One judged course change as a row under TABLE_HEADER (tools/hulls.py, tools/hull_variant.py)."""
-    r = judged
+def table_row(controller: str, step_deg: float, r: dict) -> str:
+    """One judged course change (:func:`judge`'s dict) as a row under TABLE_HEADER (tools/hulls.py,
+    tools/hull_variant.py)."""
     return (f"| {controller} | {step_deg:g} | {r['itae_deg_s2']:.1f} | {100 * r['overshoot_share']:.1f} | "
             f"{'yes' if r['limit_cycle'] else 'no'} | {'yes' if r['settled'] else 'no'} | "
             f"{r['rudder_tv_deg']:.0f} | {'yes' if r['passed'] else 'NO'} |")

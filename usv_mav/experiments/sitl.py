@@ -33,6 +33,7 @@ from sim_vehicle.scenario import Scenario
 
 from ..autopilot.presets import Preset
 from ..autopilot.tables import LINK_PARAMS
+from ..common.cli import StopRequest
 from ..common.configfiles import load_yaml
 from ..common.errors import PortInUseError, UsageError, UsvError
 from ..common.netaddr import parse_url
@@ -170,23 +171,6 @@ def _write_inputs(d: Path, scenario: Scenario, preset: Preset, url: str, args) -
 
 
 # -- processes ------------------------------------------------------------------------------------------
-class StopRequest:
-    """A stop asked for by SIGINT or SIGTERM, as a signal handler (``signal.signal(SIGINT, stop)``) that only
-    records the signal; the run loop polls it and stops both processes. A handler that raises
-    KeyboardInterrupt instead can land inside ``subprocess.Popen.wait`` between its waitpid lock's
-    ``acquire`` and ``try``: the lock stays held, ``poll`` then says "running" forever and the stop's
-    ``wait`` blocks for good (CI saw a Ctrl-C run hang so). Pass it as ``args.stop_request``."""
-
-    def __init__(self) -> None:
-        self.signals: list[int] = []
-
-    def __call__(self, signum, frame) -> None:
-        self.signals.append(signum)
-
-    def __bool__(self) -> bool:
-        return bool(self.signals)
-
-
 class _Proc:
     def __init__(self, name: str, argv: list[str], log: Path) -> None:
         self.name = name

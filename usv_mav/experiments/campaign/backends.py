@@ -14,6 +14,7 @@ import threading
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+from ...common.cli import StopRequest
 from ...common.errors import UsageError
 
 BACKENDS = ("local", "ray")
@@ -37,23 +38,6 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt  # SIGTERM stops a campaign as Ctrl-C does: finished rows flushed, workers stopped
 
 
-class _Stop:
-    """SIGINT/SIGTERM while a pool or a Ray cluster runs the tasks: the handler only records the signal, and
-    ``imap`` raises KeyboardInterrupt at its next poll, outside any lock. (Raised from the handler, it can
-    land inside ``concurrent.futures.wait`` while it holds a future's lock, and the pool's shutdown then
-    waits on that lock for good; usv-sitl's SITL loop once hung so, usv_mav.experiments.sitl.StopRequest.)"""
-
-    def __init__(self) -> None:
-        self.signals: list[int] = []
-
-    def __call__(self, signum, frame) -> None:
-        self.signals.append(signum)
-
-    def check(self) -> None:
-        if self.signals:
-            raise KeyboardInterrupt
-
-
 class Backend:
     def __init__(self, kind: str = "local", workers: int | None = None, address: str | None = None) -> None:
         if kind not in BACKENDS:
@@ -63,8 +47,8 @@ class Backend:
         self._pool: ProcessPoolExecutor | None = None
         self._ray = None
         self._remote: dict = {}
-        self._old_handlers: dict = {}
-        self._stop = _Stop()
+        self._old_term = None
+        self._stop = StopRequest()
 
     def __enter__(self) -> "Backend":
         if self.kind == "ray":
@@ -83,16 +67,17 @@ class Backend:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, initializer=_worker_init,
                                              initargs=(os.getpid(),))
         if threading.current_thread() is threading.main_thread():
-            if self._pool is not None or self._ray is not None:  # tasks elsewhere: stop at imap's next poll
-                self._old_handlers = {sig: signal.signal(sig, self._stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+            if self._pool is not None or self._ray is not None:
+                self._stop.install()  # tasks elsewhere: the handler records, imap stops after its wait
             else:  # tasks in this process: Ctrl-C as Python raises it, SIGTERM the same way
-                self._old_handlers = {signal.SIGTERM: signal.signal(signal.SIGTERM, _terminate)}
+                self._old_term = signal.signal(signal.SIGTERM, _terminate)
         return self
 
     def __exit__(self, *exc) -> None:
-        for sig, handler in self._old_handlers.items():
-            signal.signal(sig, handler)
-        self._old_handlers = {}
+        self._stop.restore()
+        if self._old_term is not None:
+            signal.signal(signal.SIGTERM, self._old_term)
+            self._old_term = None
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
             self._pool = None
