@@ -16,7 +16,7 @@ from usv_mav.autopilot.turn import TURN_PARAMS, turn_limits
 from usv_mav.common.errors import ConfigError
 from usv_mav.common.units import deg_to_rad, rad_to_deg
 from usv_mav.control.tlc import steady_turn_rate
-from usv_mav.experiments import hulls
+from usv_mav.experiments import hulls, identify
 from usv_mav.experiments.compare import load_spec
 from usv_mav.experiments.sim import run_inprocess
 from usv_mav.guidance.turn import sqrt_controller, turn_step
@@ -128,3 +128,45 @@ def test_the_papers_design_overshoots_a_10_deg_step_and_not_the_same_change_on_t
     # scored against the operator's target, not the reference: the reference is in the trace as a signal
     assert np.all(turned.trace["target_deg"] == 10.0)
     assert turned.trace["sig_turn_ref_deg"][0] < 1.0 and abs(turned.trace["sig_turn_ref_deg"][-1] - 10.0) < 1e-3
+
+
+def test_the_pid_damps_the_rate_error_on_a_turning_reference_and_the_measured_rate_on_a_fixed_target():
+    """PidController.TRACKS_RATE: its D term is Kd (r_ref - r) on a turning reference, -Kd r with a fixed one
+    (the paper's law: the same numbers, bit for bit)."""
+    preset = load_preset("pid-paper")
+    v = load_vehicle("lanxin")
+    fixed, turning, plain = (preset.build(v) for _ in range(3))
+    r, r_ref = deg_to_rad(2.0), deg_to_rad(5.0)
+    for k in range(3):
+        a = fixed.update(0.02 * k, 0.01 * k, r, 0.2)
+        b = plain.update(0.02 * k, 0.01 * k, r, 0.2, 0.0)
+        c = turning.update(0.02 * k, 0.01 * k, r, 0.2, r_ref)
+        assert a.rudder_rad == b.rudder_rad and a.signals == b.signals
+    kd = preset.params.kd
+    assert a.signals["d_rad"] == pytest.approx(-kd * r, rel=1e-12)
+    assert c.signals["d_rad"] == pytest.approx(kd * (r_ref - r), rel=1e-12)
+    # the other kinds read the measured rate: the reference's rate changes nothing for them
+    for name in ("vbac", "adrc", "cascade"):
+        p = load_preset(name)
+        x, y = p.build(v), p.build(v)
+        for k in range(3):
+            assert (x.update(0.02 * k, 0.01 * k, r, 0.2).rudder_rad
+                    == y.update(0.02 * k, 0.01 * k, r, 0.2, r_ref).rudder_rad)
+
+
+def test_the_papers_pid_completes_the_judged_course_change_because_it_tracks_the_references_rate(monkeypatch):
+    """The hull judgement's 45 deg change on lanxin (identified model, the boat config's turn reference and
+    damper; docs/hulls.md): pid-paper's slow loop (a 12 s pole) lags a reference it is given only as a course,
+    winds its integrator and overshoots 17 %, unsettled; with its D term on the rate error it overshoots under
+    the 10 % a course change may and settles."""
+    zz = load_scenario("ident-lanxin")
+    told = hulls.identified_vehicle(identify.fit(hulls.manoeuvre_record(zz)), rad_to_deg(zz.vehicle.rudder_max_rad))
+    run = hulls.course_change("lanxin", 45.0, told, zz)
+    preset = load_spec("pid-paper", None)[0]
+    service = hulls.boat_service()
+    tracked = hulls.judge(run_inprocess(run, preset, nominal=told, service=service), 45.0, hulls.TAIL_S)
+    monkeypatch.setattr(type(preset.build(told)), "TRACKS_RATE", False)
+    lagged = hulls.judge(run_inprocess(run, preset, nominal=told, service=service, compiled=False), 45.0,
+                         hulls.TAIL_S)
+    assert tracked["passed"] and tracked["overshoot_share"] < 0.10 and tracked["settled"]
+    assert lagged["overshoot_share"] > 0.12 and not lagged["passed"]

@@ -317,13 +317,14 @@ class Autopilot:
                 target = ref
                 guided = True
         self.last_target_rad = target  # what this command steers to (recorded with it: results score against it)
-        steer_to = target
+        steer_to, steer_rate = target, 0.0
         turn = self.params.paramset("turn")
         if turn.rate_share > 0.0 and not guided:
             steer_to = self.turn.reference(t_s, course_rad, yaw_rate_rad_s, target, turn, self.model())
+            steer_rate = self.turn.rate_ref_rad_s
         else:
             self.turn.restart()
-        cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, steer_to)
+        cmd = self.controller.update(t_s, course_rad, yaw_rate_rad_s, steer_to, steer_rate)
         rudder = cmd.rudder_rad
         k_d_s = self.damper_gain_s()
         if k_d_s > 0.0:

@@ -4,6 +4,11 @@ A controller is one small callable object with injected time (as simple-pid is):
 boat's time with each measurement, and the controller never reads a clock. Between two calls its internal
 states are integrated with a fixed internal step of at most ``dt_internal_s`` (measurements held), whatever
 the call rate. ``update`` returns a :class:`Command` with the rudder angle and every internal signal.
+
+A course reference that moves (the course-change reference of usv_mav.guidance.turn) comes with its rate,
+``target_rate_rad_s`` (0 for a fixed target, as in the paper's runs). A kind whose ``TRACKS_RATE`` is true
+reads the yaw rate relative to it, r - r_ref, the derivative of its tracking error; the others read the
+measured rate and take what they need of the reference from the course alone.
 """
 
 from __future__ import annotations
@@ -61,6 +66,8 @@ class Controller:
     SIGNALS: ClassVar[tuple[str, ...]]
     TUNABLES: ClassVar[tuple[Tunable, ...]] = ()
     KIND: ClassVar[str] = ""
+    # True: the kernels read the yaw rate minus the reference's rate (a derivative term on the tracking error).
+    TRACKS_RATE: ClassVar[bool] = False
 
     @classmethod
     def tunables(cls, params: ParamSet) -> tuple[Tunable, ...]:
@@ -102,19 +109,22 @@ class Controller:
         self.p = params
         self._params_changed()
 
-    def update(self, t_s: float, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> Command:
-        """Advance to time ``t_s`` with this measurement and return the rudder command.
+    def update(self, t_s: float, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float,
+               target_rate_rad_s: float = 0.0) -> Command:
+        """Advance to time ``t_s`` with this measurement and return the rudder command; the target course turns
+        at ``target_rate_rad_s`` (0: a fixed target).
 
         A call whose time goes backwards, or comes more than ``max_gap_s`` after the previous one, restarts
         the controller from this measurement (a vehicle reboot, or a link that was down).
         """
         if not (math.isfinite(t_s) and math.isfinite(course_rad) and math.isfinite(yaw_rate_rad_s)
-                and math.isfinite(target_course_rad)):
+                and math.isfinite(target_course_rad) and math.isfinite(target_rate_rad_s)):
             raise ValueError("controller input is not finite")
         if abs(yaw_rate_rad_s) > YAW_RATE_ABSURD_RAD_S or abs(course_rad) > COURSE_ABSURD_RAD:
             raise ValueError(f"controller input yaw rate = {yaw_rate_rad_s!r} rad/s, course = {course_rad!r} rad: "
                              f"expected abs(yaw rate) <= {YAW_RATE_ABSURD_RAD_S:g} rad/s and abs(course) <= "
                              f"{COURSE_ABSURD_RAD:g} rad")
+        rate = yaw_rate_rad_s - target_rate_rad_s if self.TRACKS_RATE else yaw_rate_rad_s
         t_prev = self._t_s
         restart, n, h = call_plan(t_prev is not None, 0.0 if t_prev is None else t_prev, t_s, self.p.max_gap_s,
                                   self.p.dt_internal_s)
@@ -123,13 +133,13 @@ class Controller:
                 self.resets += 1
                 self.resume_rudder_rad = self._last.rudder_rad if self._last is not None else None
             self._t_s = t_s
-            self._start(course_rad, yaw_rate_rad_s, target_course_rad)
+            self._start(course_rad, rate, target_course_rad)
             self.resume_rudder_rad = None
         else:
             if n:
-                self._advance(n, h, course_rad, yaw_rate_rad_s, target_course_rad)
+                self._advance(n, h, course_rad, rate, target_course_rad)
             self._t_s = t_s
-        cmd = self._output(course_rad, yaw_rate_rad_s, target_course_rad)
+        cmd = self._output(course_rad, rate, target_course_rad)
         self._last = cmd
         return cmd
 

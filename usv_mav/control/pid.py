@@ -1,6 +1,10 @@
 """Classical course PID, the paper's baseline (Section 5): derivative on the measured yaw rate.
 
-rudder = sat(Kp e + Ki integral(e) - Kd r), e = wrap(target - course). Anti-windup: the integrator is clamped
+rudder = sat(Kp e + Ki integral(e) - Kd r), e = wrap(target - course). On a course reference that turns (a
+course change on the boat config's turn reference) the derivative acts on the rate error, Kd (r_ref - r) =
+Kd de/dt: the rate the reference asks for is asked of the boat, instead of an error building up until the
+proportional and integral terms turn it (:attr:`PidController.TRACKS_RATE`; the kernels read r - r_ref). With a
+fixed target, as in the paper's runs, r_ref = 0 and the two are the same law. Anti-windup: the integrator is clamped
 to what the rudder can deliver (|Ki I| <= u_M) and does not integrate further into a saturated rudder
 (conditional integration). Gains are rad/rad, 1/s and s.
 """
@@ -14,16 +18,19 @@ from .base import Command, Controller, Tunable, register
 PID_PARAMS = ParamTable("pid", [
     Param("kp", "PID_KP", 0.5, 0.0, 1000.0, "rad/rad", "Proportional gain on the course error."),
     Param("ki", "PID_KI", 0.02, 0.0, 1000.0, "1/s", "Integral gain on the course error."),
-    Param("kd", "PID_KD", 4.0, 0.0, 1000.0, "s", "Derivative gain on the measured yaw rate."),
+    Param("kd", "PID_KD", 4.0, 0.0, 1000.0, "s",
+          "Derivative gain on the yaw rate (on its error against a turning course reference's rate)."),
     Param("dt_internal_s", "PID_DT_INT", 0.001, 1e-5, 0.001, "s",
           "Internal step (the PID integrates its error with the held measurement)."),
     Param("max_gap_s", "PID_MAX_GAP", 1.0, 0.001, 60.0, "s", "Calls further apart than this restart the PID."),
-], doc="Classical PID course controller (the paper's baseline), derivative on measured yaw rate.")
+], doc="Classical PID course controller (the paper's baseline), derivative on the measured yaw rate (on the "
+       "rate error against a turning course reference).")
 
 
 @register("pid")
 class PidController(Controller):
     TABLE = PID_PARAMS
+    TRACKS_RATE = True  # the D term on r_ref - r (module docstring)
     SIGNALS = ("e_course_rad", "p_rad", "i_rad", "d_rad")
     TUNABLES = (Tunable("kp", 0.05, 50.0), Tunable("ki", 1e-4, 10.0), Tunable("kd", 0.01, 50.0))
 
@@ -51,7 +58,7 @@ class PidController(Controller):
 
 
 # -- kernels (plain Python in the daemon, compiled by usv_mav.experiments.fastsim) -------------------------------
-# c = (kp, ki, kd, u_max), s = (i,)
+# c = (kp, ki, kd, u_max), s = (i,); yaw_rate_rad_s is r - r_ref (PidController.TRACKS_RATE)
 def kernel_start(c, course_rad: float, yaw_rate_rad_s: float, target_course_rad: float) -> tuple:
     """The integrator starts empty."""
     return (0.0,)

@@ -93,7 +93,7 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
 
     def drive(c, dt_int, max_gap, rate_max, n_steps, nsub, h, kt, g, T, alpha, delta, lag_a, rate_step, umax,
               hn, yn, dkind, dconst, b, delay, Z, x1, x2, d, obs_t, obs_x1, obs_x2, target, nsig, k_d, u_told,
-              filter_s, turn_rate_max, turn_accel_max, turn_gain):
+              filter_s, turn_rate_max, turn_accel_max, turn_gain, tracks_rate):
         damped = k_d > 0.0   # the yaw damper (usv_mav.autopilot.damper): its rudder is one more signal
         turned = turn_rate_max > 0.0  # the course-change reference (usv_mav.autopilot.turn): one more signal
         i_turn = 8 + nsig
@@ -140,16 +140,17 @@ def _make_drive(k_start, k_advance, k_output, k_sane):
                                                        turn_rate_max, turn_accel_max, turn_gain)
                     turn_t = obs_t
                     steer = turn_course
+                rate_in = obs_x2 - turn_rate if tracks_rate else obs_x2  # as Controller.update (TRACKS_RATE)
                 restart, n, hc = call_plan(have_prev, t_prev, obs_t, max_gap, dt_int)
                 if restart:
                     if have_prev:
                         return out, k  # a restart mid-run (bumpless or not) is the plain path's
-                    s = k_start(c, yaw, obs_x2, steer)
+                    s = k_start(c, yaw, rate_in, steer)
                 elif n:
-                    s = k_advance(c, s, n, hc, yaw, obs_x2, steer)
+                    s = k_advance(c, s, n, hc, yaw, rate_in, steer)
                 t_prev = obs_t
                 have_prev = True
-                rudder, s, sig = k_output(c, s, yaw, obs_x2, steer)
+                rudder, s, sig = k_output(c, s, yaw, rate_in, steer)
                 if damped:  # as Autopilot.on_attitude: the controller's rudder plus -k_d r, held to the limit
                     rudder = damped_rudder(rudder, rate_f, k_d, u_told)
                     u_d = -k_d * rate_f
@@ -249,7 +250,7 @@ def run(env, obs, ap, n_steps: int):
         float(obs.course_rad), float(obs.yaw_rate_rad_s), float(ap.target_course_rad), len(ctrl.SIGNALS),
         float(k_d), float(ap.params.paramset("vehicle").rudder_max_rad),
         float(ap.damper_filter_s()),
-        float(rate_max), float(accel_max), float(gain))
+        float(rate_max), float(accel_max), float(gain), bool(type(ctrl).TRACKS_RATE))
     if stop >= 0:
         return None
     return out, ctrl.SIGNALS + (("turn_ref_rad",) if rate_max > 0.0 else ()) + (("damper_rad",) if k_d > 0.0 else ())
