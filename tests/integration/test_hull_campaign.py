@@ -10,7 +10,9 @@ import math
 import pytest
 
 from tests.integration.test_campaign import _bad, small
-from usv_mav.autopilot.scaling import hull_scales
+from usv_mav.autopilot import scaling
+from usv_mav.autopilot.presets import load_preset, load_vehicle
+from usv_mav.autopilot.scaling import GEAR_LAG_SHARE_MAX, hull_scales, loop_scales
 from usv_mav.cli.sitl import main
 from usv_mav.common.configfiles import resolve
 from usv_mav.common.errors import ConfigError
@@ -130,3 +132,38 @@ def test_a_campaign_runs_every_pair_with_its_service_settings(spec, tmp_path, ca
         assert main(["campaign", spec.source, "--out", str(tmp_path / "o"), "--service", bad, "--quiet"]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and says in err, err
+
+
+def test_a_steering_gear_slower_than_the_design_sets_the_time_scale():
+    """usv_mav.autopilot.scaling.loop_scales: the hull's tau while the told gear's lag is within
+    GEAR_LAG_SHARE_MAX tau; beyond, the gear's lag / GEAR_LAG_SHARE_MAX, with the rudder scale taken there."""
+    fast = load_vehicle("lanxin").replace("<fast hull>", T_s=0.35, K_per_s=0.45)
+    tau, u_ref, u_m = hull_scales(fast)
+    assert loop_scales(fast.replace("<quick gear>", rudder_lag_s=0.5 * GEAR_LAG_SHARE_MAX * tau)) == (tau, u_ref, u_m)
+    slow = fast.replace("<slow gear>", rudder_lag_s=2.0 * GEAR_LAG_SHARE_MAX * tau)
+    t2, u2, m2 = loop_scales(slow)
+    assert t2 == pytest.approx(2.0 * tau) and m2 == u_m
+    assert u2 == pytest.approx(fast.T_s / (fast.K_per_s * t2 * t2))
+    # a PID's gains follow: kp as u_ref, kd as u_ref tau, ki as u_ref / tau
+    pid = load_preset("pid-tuned", "realistic")
+    quick, slowed = (pid.params_for(v) for v in (fast, slow))
+    assert slowed.kp == pytest.approx(quick.kp / 4.0) and slowed.kd == pytest.approx(quick.kd / 2.0)
+    assert slowed.ki == pytest.approx(quick.ki / 8.0)
+
+
+@pytest.mark.parametrize("preset", ["vbac-tuned", "cascade-tuned", "adrc-tuned"])
+def test_the_tuned_presets_do_not_limit_cycle_on_a_fast_hull_with_a_slow_steering_gear(preset, monkeypatch):
+    """hulls-train condition 59 with the boat config's course change (a train-side condition; docs/hulls.md):
+    T 0.35 s, a 0.135 s gear lag (0.39 tau, the presets were tuned at 0.22). Scaled to the hull's tau, each tuned
+    preset limit-cycles there; scaled to the gear's time scale, none does."""
+    spec = load_campaign("hulls-train", [preset], {"turn": {"rate_share": 0.5, "accel_share": 0.5},
+                                                   "damper": {"share": 1.0}})
+    cond = spec.condition(59)
+    scen = spec.scenario(cond)
+    told = scen.controller_vehicle()
+    assert told.rudder_lag_s > 1.5 * GEAR_LAG_SHARE_MAX * hull_scales(told)[0]
+    geared = runner.run_pair(spec, cond, 0)
+    monkeypatch.setattr(scaling, "GEAR_LAG_SHARE_MAX", math.inf)  # the hull's tau alone, the rule before
+    ungeared = runner.run_pair(spec, cond, 0)
+    assert ungeared["limit_cycle"] and not geared["limit_cycle"]
+    assert geared["rudder_tv_deg"] < ungeared["rudder_tv_deg"]

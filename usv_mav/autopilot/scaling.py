@@ -20,6 +20,11 @@ the hull's own damping 1/T where tau < T. The same rule holds for every controll
 (:data:`DIMENSIONS` lists each parameter's exponents); the numerical steps (dt_internal_s, max_gap_s) scale
 with tau too, held in their declared range.
 
+One exception: a steering gear slower against the hull than the presets were designed with. The bundled
+presets were designed and tuned with a gear lag of about 0.22 tau; scaled to a hull whose told gear lags more,
+they ask for a bandwidth the gear cannot follow, and the tuned ones limit-cycle (docs/hulls.md). There the time
+scale is the gear's (:func:`loop_scales`).
+
 A preset states where its numbers are right: ``scaling: {hull: NAME}`` (the bundled presets: lanxin, the
 default), ``scaling: relative`` (the numbers are the relative values themselves: tau = 1 s, u_ref = 1 rad,
 u_M = 1 rad) or ``scaling: absolute`` (used as written, on any boat). Live changes of VEH_K / VEH_T over
@@ -100,9 +105,28 @@ def hull_scales(vehicle: ParamSet) -> tuple[float, float, float]:
     return tau, T / (K * tau * tau), u_max
 
 
+# The steering gear's lag as a share of the hull's time scale that the bundled presets were designed and tuned
+# with: the `realistic` scenario's 0.1 s on the tuning plant's tau, 0.4615 s (lanxin with Delta 0.3 folded in),
+# rounded. Derived, not fitted: docs/hulls.md shows the tuned presets' cycles start beyond it.
+GEAR_LAG_SHARE_MAX = 0.22
+
+
+def loop_scales(vehicle: ParamSet) -> tuple[float, float, float]:
+    """The scales a preset is scaled to (:func:`scale_params`): :func:`hull_scales`, unless the told steering
+    gear is slower, against the hull, than the presets were designed with (lag > GEAR_LAG_SHARE_MAX tau). Then
+    the time scale is the gear's, lag / GEAR_LAG_SHARE_MAX, and the rudder scale T / (K tau^2) is taken at it:
+    the preset flies the hull as it would a hull that slow, at the bandwidth the gear can follow. The turn
+    reference and the damper keep the hull's own tau."""
+    tau, u_ref, u_m = hull_scales(vehicle)
+    slow = vehicle.rudder_lag_s / GEAR_LAG_SHARE_MAX
+    if slow > tau:
+        return slow, vehicle.T_s / (vehicle.K_per_s * slow * slow), u_m
+    return tau, u_ref, u_m
+
+
 def scale_params(ps: ParamSet, kind: str, design, vehicle: ParamSet, source: str = "") -> ParamSet:
     """``ps`` (stated for ``design``: a vehicle ParamSet, RELATIVE or ABSOLUTE) turned into the values right
-    for ``vehicle``. One line (ConfigError) when a scaled value leaves its declared range."""
+    for ``vehicle`` (at its :func:`loop_scales`). One line (ConfigError) when a scaled value leaves its declared range."""
     if design == ABSOLUTE or kind not in DIMENSIONS:
         return ps
     if design == RELATIVE:
@@ -115,7 +139,7 @@ def scale_params(ps: ParamSet, kind: str, design, vehicle: ParamSet, source: str
         if design.edge == vehicle.edge:
             return ps  # the hull it was stated for: exactly as written
         d_tau, d_u, d_um = hull_scales(design)
-    tau, u_ref, u_m = hull_scales(vehicle)
+    tau, u_ref, u_m = loop_scales(vehicle)
     new = {}
     for key, (p, s, n) in DIMENSIONS[kind].items():
         prm = ps.table.by_key[key]
