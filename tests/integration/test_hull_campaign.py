@@ -59,15 +59,16 @@ def test_the_hulls_span_two_orders_of_magnitude_and_follow_their_time_constant(s
 
 
 def test_every_condition_scales_the_preset_to_its_own_hull(spec):
-    """The autopilot is told the true hull; the pid's kp follows the rudder scale u_ref, adrc's bandwidth 1/tau."""
+    """The autopilot is told the true hull; the pid's kp follows the rudder scale u_ref, adrc's bandwidth 1/tau
+    (at scaling.loop_scales: the hull's, or its steering gear's where that is the slower)."""
     pid, _ = load_spec("pid-tuned", "realistic")
     adrc, _ = load_spec("adrc", "realistic")
     fast, _, slow = (spec.scenario(c) for c in _picked(spec))
     assert slow.vehicle.T_s / fast.vehicle.T_s >= 100.0
     for scen in (fast, slow):
         assert scen.controller_vehicle().edge["T_s"] == scen.vehicle.edge["T_s"]  # nominal = true hull
-    tau_f, u_f, _ = hull_scales(fast.controller_vehicle())
-    tau_s, u_s, _ = hull_scales(slow.controller_vehicle())
+    tau_f, u_f, _ = loop_scales(fast.controller_vehicle())  # the hull's scales, or its steering gear's
+    tau_s, u_s, _ = loop_scales(slow.controller_vehicle())
     assert tau_s / tau_f > 10.0
     kp = [make_autopilot(s, pid).controller.p.edge["kp"] for s in (fast, slow)]
     assert kp[1] / kp[0] == pytest.approx(u_s / u_f, rel=1e-9)
