@@ -114,6 +114,7 @@ def test_with_no_vehicle_the_daemon_says_what_it_waits_for_and_when_it_is_found(
         t1, line = lines.wait("waiting for the vehicle")
         assert 1.5 <= t1 - t0 <= 4.0, t1 - t0
         assert f"(system 1, component 1: HEARTBEAT and ATTITUDE) on udpin:127.0.0.1:{port}" in line
+        assert not any("the gains are scaled to" in s for _, s in lines.seen)  # lanxin's gear: the hull's tau
         veh = vehicle(tmp_path, port, "--realtime", "--duration", "0")
         try:
             _, found = lines.wait("vehicle found")
@@ -143,3 +144,20 @@ def test_a_flight_controller_that_forgets_the_request_is_asked_again(tmp_path):
     v, a = json.loads((tmp_path / "veh.json").read_text()), json.loads((tmp_path / "ap.json").read_text())
     assert v["flight_controller"]["attitude_interval_us"] == [20000]  # the second one was asked, and streams
     assert a["vehicle_watch"]["asked_again"] >= 1
+
+
+def test_the_daemon_says_when_the_steering_gear_sets_the_gains_time_scale(tmp_path):
+    """A told gear slower than GEAR_LAG_SHARE_MAX x the hull's tau (usv_mav.autopilot.scaling.loop_scales): one
+    line at start names the field, the value and the time scale the gains are scaled to."""
+    (tmp_path / "slow-gear.yaml").write_text("K_per_s: 0.4\nT_s: 0.6\nalpha_s2_rad2: 1.0\nrudder_max_deg: 35.0\n"
+                                            "rudder_rate_max_deg_s: 20.0\nrudder_lag_s: 0.5\n")
+    port = free_udp_port()
+    ap, lines = autopilot(tmp_path, port, "--vehicle-model", str(tmp_path / "slow-gear.yaml"))
+    try:
+        _, note = lines.wait("the gains are scaled to")
+        # lanxin's hull: tau = T = 0.6 s; 0.5 s / 0.22 = 2.27 s
+        assert "vehicle_model.rudder_lag_s = 0.5 s is over 0.22 x the hull's time scale (0.6 s)" in note
+        assert "steering gear's 2.27 s" in note
+        lines.wait("waiting for the vehicle")
+    finally:
+        stop(ap)

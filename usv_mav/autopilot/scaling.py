@@ -117,11 +117,19 @@ def loop_scales(vehicle: ParamSet) -> tuple[float, float, float]:
     the time scale is the gear's, lag / GEAR_LAG_SHARE_MAX, and the rudder scale T / (K tau^2) is taken at it:
     the preset flies the hull as it would a hull that slow, at the bandwidth the gear can follow. The turn
     reference and the damper keep the hull's own tau."""
-    tau, u_ref, u_m = hull_scales(vehicle)
+    paced = gear_paced(vehicle)
+    if paced is not None:
+        slow = paced[1]
+        return slow, vehicle.T_s / (vehicle.K_per_s * slow * slow), vehicle.rudder_max_rad
+    return hull_scales(vehicle)
+
+
+def gear_paced(vehicle: ParamSet) -> tuple[float, float] | None:
+    """(the hull's tau [s], the gear's time scale lag / GEAR_LAG_SHARE_MAX [s]) when the told steering gear sets
+    the time scale presets are scaled to (:func:`loop_scales`); None when the hull's does."""
+    tau = hull_scales(vehicle)[0]
     slow = vehicle.rudder_lag_s / GEAR_LAG_SHARE_MAX
-    if slow > tau:
-        return slow, vehicle.T_s / (vehicle.K_per_s * slow * slow), u_m
-    return tau, u_ref, u_m
+    return (tau, slow) if slow > tau else None
 
 
 def scale_params(ps: ParamSet, kind: str, design, vehicle: ParamSet, source: str = "") -> ParamSet:

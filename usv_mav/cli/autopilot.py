@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..autopilot.mission import save_items
+from ..autopilot.scaling import GEAR_LAG_SHARE_MAX, gear_paced
 from ..common.cli import OneLineParser, run_main
 from ..common.fileio import check_writable, write_json, write_problem
 from ..common.scheduling import GcPauses, realtime_scheduling
@@ -91,6 +92,10 @@ def _main(argv: list[str] | None) -> int:
     if cfg.store.path is not None and (why := write_problem(cfg.store.path)) is not None:
         print(f"{PROG}: warning: params_file = {str(cfg.store.path)!r}: {why}: parameter changes from a ground "
               f"station take effect but are NOT saved (docs/ground-station.md)", file=sys.stderr, flush=True)
+    if cfg.vehicle_model is not None and (paced := gear_paced(cfg.vehicle_model)) is not None:
+        print(f"{PROG}: note: vehicle_model.rudder_lag_s = {cfg.vehicle_model.rudder_lag_s:g} s is over "
+              f"{GEAR_LAG_SHARE_MAX:g} x the hull's time scale ({paced[0]:.3g} s): the gains are scaled to the "
+              f"steering gear's {paced[1]:.3g} s instead (docs/hulls.md)", file=sys.stderr, flush=True)
     sched = realtime_scheduling(cfg.realtime_priority)  # after the kernels compiled and the links opened
     for why in sched["refused"]:
         print(f"{PROG}: warning: realtime_priority = {cfg.realtime_priority}: {why}; running without it "

@@ -16,6 +16,7 @@ from ..autopilot.vehicle_model import VEHICLE_PARAMS
 from ..common.configfiles import configs_dir, load_yaml
 from ..common.errors import ConfigError, UsageError
 from ..common.netaddr import parse_url
+from ..common.params import ParamSet
 from ..common.scheduling import REALTIME_PRIORITY_MAX, REALTIME_PRIORITY_MIN
 from ..autopilot import jit
 from .gcs.link import signing_state_default
@@ -45,6 +46,7 @@ class ServiceConfig:
     plan: Plan = EMPTY  # the plan at start (the mission file's, or --mission's)
     compiled_kernels: str = "off"  # the controllers' kernels as machine code: auto, on (numba required) or off
     realtime_priority: int = 0  # SCHED_FIFO priority of the daemon, 1..99 (0: the ordinary scheduler)
+    vehicle_model: ParamSet | None = None  # the model the presets were scaled to at start
 
 
 def default_config_path() -> Path:
@@ -136,7 +138,7 @@ def load_service_config(path: Path | None, *, vehicle: str | None = None, contro
                 raise ConfigError(f"{mpath}: {exc.text}") from None
     return ServiceConfig(url, preset, store, src, fallback, gurl, key, sstate, mpath, plan,
                          _compiled_kernels(data, src, compiled_kernels),
-                         _realtime_priority(data, src, realtime_priority))
+                         _realtime_priority(data, src, realtime_priority), vparams)
 
 
 def _realtime_priority(data: dict, src: str, given: int | None) -> int:
