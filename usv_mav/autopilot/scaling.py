@@ -102,7 +102,12 @@ def hull_scales(vehicle: ParamSet) -> tuple[float, float, float]:
     K, T, u_max = vehicle.K_per_s, vehicle.T_s, vehicle.rudder_max_rad
     a_u = K * u_max / T                      # yaw acceleration full rudder gives from rest (eq. 1, x2 = 0)
     tau = min(T, math.sqrt(2.0 * PSI_REF_RAD / a_u))
-    return tau, T / (K * tau * tau), u_max
+    return tau, rudder_scale(vehicle, tau), u_max
+
+
+def rudder_scale(vehicle: ParamSet, tau_s: float) -> float:
+    """u_ref = T / (K tau^2) [rad]: the rudder that gives a yaw acceleration of 1 rad per tau^2 (eq. 1, x2 = 0)."""
+    return vehicle.T_s / (vehicle.K_per_s * tau_s * tau_s)
 
 
 # The steering gear's lag as a share of the hull's time scale that the bundled presets were designed and tuned
@@ -118,10 +123,9 @@ def loop_scales(vehicle: ParamSet) -> tuple[float, float, float]:
     the preset flies the hull as it would a hull that slow, at the bandwidth the gear can follow. The turn
     reference and the damper keep the hull's own tau."""
     paced = gear_paced(vehicle)
-    if paced is not None:
-        slow = paced[1]
-        return slow, vehicle.T_s / (vehicle.K_per_s * slow * slow), vehicle.rudder_max_rad
-    return hull_scales(vehicle)
+    if paced is None:
+        return hull_scales(vehicle)
+    return paced[1], rudder_scale(vehicle, paced[1]), vehicle.rudder_max_rad
 
 
 def gear_paced(vehicle: ParamSet) -> tuple[float, float] | None:
