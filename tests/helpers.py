@@ -245,3 +245,15 @@ def sitl_run(tmp_path, name, *args):
                        text=True, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=180)
     assert r.returncode == 0, r.stderr
     return out, json.loads((out / "summary.json").read_text())
+
+
+def printed_vbac():
+    """vbac-paper without the three servo repairs it carries for a boat with a steering gear (servo_aware,
+    rb_layer_ratio, linearize_about at the table's defaults): the paper's design as printed, which chatters on a
+    real servo (docs/paper-fidelity.md section 19)."""
+    import dataclasses
+
+    from usv_mav.autopilot.presets import load_preset
+    p = load_preset("vbac-paper")
+    return dataclasses.replace(p, params=p.params.replace(
+        "<printed, no servo repairs>", servo_aware=False, rb_layer_ratio=0.0, linearize_about="measured"))

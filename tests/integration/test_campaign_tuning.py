@@ -3,9 +3,11 @@ gains whatever the number of workers, the budget counted exactly; a heldout camp
 
 from __future__ import annotations
 
+
 import pytest
 import yaml
 
+from tests.helpers import printed_vbac
 from tests.integration.test_campaign import small
 from usv_mav.autopilot.presets import load_preset
 from usv_mav.cli.sitl import main
@@ -152,7 +154,8 @@ def test_validate_counts_calm_cycles_in_the_next_train_conditions_and_keeps_the_
     from usv_mav.experiments.sim import run_inprocess
 
     spec = load_campaign(small(tmp_path, n=3))
-    paper = load_preset("vbac-paper")  # the printed design: it limit-cycles in some calm twins
+    # the printed design without the servo repairs of vbac-paper: it limit-cycles in some calm twins
+    paper = printed_vbac()
     direct = [metrics.is_limit_cycle(run_inprocess(calm_scenario(spec.scenario(spec.condition(i))), paper,
                                                    replay=False).summary) for i in range(3, 9)]
     with Backend("local", 2, None) as be:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sim_vehicle.scenario import load_scenario
+from tests.helpers import printed_vbac
 from usv_mav.autopilot.core import Autopilot, build_store
 from usv_mav.autopilot.presets import load_preset, load_vehicle
 from usv_mav.autopilot.tables import SERVICE_TABLES
@@ -112,14 +113,15 @@ def test_the_controller_steers_to_the_reference_and_the_run_is_scored_against_th
 
 
 def test_the_papers_design_overshoots_a_10_deg_step_and_not_the_same_change_on_the_reference():
-    """The hull judgement's course change on lanxin, told its true model (Delta folded in): vbac-paper
-    overshoots the 10 deg step by far more than the 10 % a course change may; on the boat config's reference
-    it does not (docs/hulls.md: 47.4 % and 3.2 % on the identified model)."""
+    """The hull judgement's course change on lanxin, told its true model (Delta folded in): the paper's design
+    as printed (vbac-paper without its servo repairs) overshoots the 10 deg step by far more than the 10 % a
+    course change may; on the boat config's reference it does not (docs/hulls.md: 47.4 % and 3.2 % on the
+    identified model)."""
     zz = load_scenario("ident-lanxin")
     true = hulls.true_model(zz)
     told = zz.controller_vehicle().replace("<true lanxin>", K_per_s=true["K_per_s"], T_s=true["T_s"])
     run = hulls.course_change("lanxin", 10.0, told, zz)
-    preset = load_spec("vbac-paper", None)[0]
+    preset = printed_vbac()
     step = run_inprocess(run, preset, nominal=told, service={})
     turned = run_inprocess(run, preset, nominal=told, service=hulls.boat_service(damper=False))
     assert hulls.boat_service(damper=False)["turn"]["rate_share"] > 0
