@@ -37,7 +37,9 @@ sys.path.insert(0, str(ROOT))
 from usv_mav.cli.sitl import main as usv_sitl  # noqa: E402
 
 # (preset tuned, the preset it starts from). Start 0 of every search is the start preset's own values.
-TUNED = (("pid-tuned", "pid-paper"), ("cascade-tuned", "cascade"), ("adrc-tuned", "adrc"),
+# cascade-tuned was searched from ArduPilot's defaults (the `cascade` preset until it was commissioned from the
+# model, now the bundled reference cascade-defaults): its start stays there, so a re-run reproduces the file.
+TUNED = (("pid-tuned", "pid-paper"), ("cascade-tuned", "cascade-defaults"), ("adrc-tuned", "adrc"),
          ("vbac-tuned", "vbac"))
 BUDGETS = {"realistic": (400, 4), "strong-realistic": (400, 4), "weak": (120, 4), "strong": (120, 4)}
 SEED = 0

@@ -8,7 +8,7 @@ conditions: 1000
 base: realistic
 nominal: base
 controllers: [vbac, vbac-tuned, cascade-tuned, adrc-tuned, pid-tuned]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [1073741824, 2147483647]}
   course_change_deg: {uniform: [5.0, 90.0], signed: true}

@@ -44,7 +44,7 @@ conditions: 1000
 base: realistic
 nominal: true
 controllers: [vbac-paper, vbac, vbac-tuned, pid-paper, pid-tuned, cascade, cascade-tuned, adrc, adrc-tuned]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [1073741824, 2147483647]}
   course_change_deg: {uniform: [5.0, 90.0], signed: true}

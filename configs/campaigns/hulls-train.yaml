@@ -44,7 +44,7 @@ conditions: 200
 base: realistic
 nominal: true
 controllers: [vbac-paper, vbac, vbac-tuned, pid-paper, pid-tuned, cascade, cascade-tuned, adrc, adrc-tuned]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [0, 1073741823]}
   course_change_deg: {uniform: [5.0, 90.0], signed: true}

@@ -13,7 +13,7 @@ nominal: base
 missions: [zigzag6.waypoints, survey6.plan]
 controllers: [pid-tuned, cascade-tuned, adrc-tuned, vbac-tuned]
 guidance: [los, ilos, alos]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [1073741824, 2147483647]}
   motion.current_speed_m_s: {uniform: [0.0, 0.8]}

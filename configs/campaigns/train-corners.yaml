@@ -9,7 +9,7 @@ conditions: 160
 base: realistic
 nominal: base
 controllers: [vbac, pid-tuned, cascade-tuned, adrc-tuned]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [0, 1073741823]}
   course_change_deg: {choice: [45.0, 90.0, -90.0]}

@@ -9,7 +9,7 @@ conditions: 200
 base: realistic
 nominal: base
 controllers: [pid-tuned, cascade-tuned, adrc-tuned, vbac-tuned]
-reference: cascade
+reference: cascade-defaults
 vary:
   run.seed: {int: [0, 1073741823]}
   course_change_deg: {uniform: [5.0, 90.0], signed: true}

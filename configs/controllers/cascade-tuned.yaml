@@ -3,7 +3,8 @@ description: 'The ArduPilot Rover-style cascade (usv_mav/control/cascade.py) wit
   its gains (ATC_STR_ANG_P, ACC_MAX, RAT_FF, RAT_P, RAT_I, RAT_D) found per scenario
   by `usv-sitl tune` (tools/tune.py --all): seeded multi-start Nelder-Mead on ITAE,
   the same procedure, budget and constraints as every other tuned controller. Base
-  values are ArduPilot''s defaults (the `cascade` preset); `tuning` records each search.'
+  values are ArduPilot''s defaults (the bundled reference cascade-defaults, the `cascade` preset when
+  this was tuned); `tuning` records each search.'
 kind: cascade
 scaling:  # tuned in scenarios whose plant is lanxin with Delta 0.3, the controller told lanxin (docs/hulls.md)
   hull: lanxin

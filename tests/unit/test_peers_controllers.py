@@ -10,6 +10,7 @@ from tests.helpers import ROOT
 from usv_mav.autopilot.presets import load_preset, load_vehicle
 from usv_mav.common.units import DEG_TO_RAD, RAD_TO_DEG
 from usv_mav.control import CONTROLLERS
+from usv_mav.control.cascade import commissioned_gains
 from usv_mav.experiments.sim import run_inprocess
 
 VEHICLE = load_vehicle()
@@ -87,12 +88,36 @@ def test_cascade_integrator_is_frozen_while_the_rudder_is_at_its_limit():
     assert cmd.signals["i"] < i_before
 
 
+DEFAULTS = "cascade-defaults"  # configs/references: ArduPilot's gains, untuned
+
+
 def test_cascade_with_ardupilot_defaults_matches_the_independent_study():
     # docs: "With ArduPilot Rover's default steering gains the same cascade gets about 7700 / 22000".
-    itae = {s: run_inprocess(load_scenario(s), load_preset("cascade")).summary["itae_deg_s2"]
+    itae = {s: run_inprocess(load_scenario(s), load_preset(DEFAULTS)).summary["itae_deg_s2"]
             for s in ("weak", "strong")}
     assert itae["weak"] == pytest.approx(7700, rel=0.05)
     assert itae["strong"] == pytest.approx(22000, rel=0.05)
+
+
+def test_the_cascade_preset_is_commissioned_from_lanxins_model():
+    """configs/controllers/cascade.yaml holds commissioned_gains of lanxin with the `realistic` scenario's
+    steering gear (4 digits): the steady turn at full rudder, the yaw acceleration from rest, the quick tune's
+    FF / P / I, and the heading gain of a loop damped at 0.707; what the gains are not derived from stays
+    ArduPilot's default."""
+    v = load_scenario("realistic").controller_vehicle()  # lanxin, told its 0.1 s gear
+    assert (v.K_per_s, v.T_s, v.alpha_s2_rad2) == (0.4, 0.6, 1.0)
+    want = commissioned_gains(v.K_per_s, v.T_s, v.alpha_s2_rad2, v.rudder_max_rad, v.rudder_lag_s)
+    p = load_preset("cascade").params
+    for key, value in want.items():
+        assert getattr(p, key) == pytest.approx(value, rel=1e-4), key
+    assert v.rudder_lag_s == pytest.approx(0.1) and p.rat_max_rad_s * RAD_TO_DEG == pytest.approx(13.29, abs=0.01)
+    assert p.rat_ff == pytest.approx(0.9 / (v.K_per_s * v.rudder_max_rad), rel=1e-4) and p.rat_p == p.rat_i
+    # 1 / (4 zeta^2 (T / (1 + K u_M P) + lag)): the lag a 0.707-damped heading loop allows, here 0.514 s
+    assert 1.0 / p.ang_p == pytest.approx(4 * 0.707 ** 2 * (0.6 / (1 + 0.4 * v.rudder_max_rad * p.rat_p) + 0.1),
+                                          rel=1e-4)
+    defaults = load_preset(DEFAULTS).params
+    for key in ("rat_imax", "rat_d", "rat_fltt_hz", "rat_flte_hz", "rat_fltd_hz", "dt_internal_s", "max_gap_s"):
+        assert p.edge[key] == defaults.edge[key], key
 
 
 # -- ADRC ---------------------------------------------------------------------------------------------
@@ -187,6 +212,6 @@ def test_update_costs_under_200_us_median(preset):
 
 
 def test_degrees_only_at_the_edge():
-    p = load_preset("cascade").params
+    p = load_preset(DEFAULTS).params
     assert p.acc_max_rad_s2 == pytest.approx(120.0 * DEG_TO_RAD)
     assert p.rat_max_rad_s * RAD_TO_DEG == pytest.approx(120.0)

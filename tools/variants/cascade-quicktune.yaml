@@ -1,6 +1,6 @@
 description: >-
-  Tried and not kept (docs/hulls.md, the judgement): the `cascade` preset (ArduPilot's defaults) with the rate
-  gains ArduPilot's Rover quick tune would set on lanxin's model: FF = 0.9 x steering per turn rate in a steady
+  Tried and not kept (docs/hulls.md, the judgement): ArduPilot's defaults (the reference cascade-defaults, the
+  `cascade` preset then) with the rate gains ArduPilot's Rover quick tune would set on lanxin's model: FF = 0.9 x steering per turn rate in a steady
   turn (0.9 x 1 / (K u_M) = 0.9 x 4.1), P = I = 0.5 x FF; everything else ArduPilot's default.
 kind: cascade
 params:

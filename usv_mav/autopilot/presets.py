@@ -77,8 +77,10 @@ def _design(data: dict, src: str):
 
 
 def load_preset(name_or_path: str | os.PathLike = "vbac", scenario: str | None = None) -> Preset:
-    """Load a controller preset; ``per_scenario`` overrides for ``scenario`` are applied on top."""
-    path = resolve("controllers", name_or_path)
+    """Load a controller preset (configs/controllers) or a bundled reference (configs/references: published
+    constants kept as a yardstick, not offered for a boat); ``per_scenario`` overrides for ``scenario`` are
+    applied on top."""
+    path = resolve("controllers", name_or_path, also=("references",))
     src = str(path)
     data = mapping(load_yaml(path), src, PRESET_KEYS)
     kind = data.get("kind")

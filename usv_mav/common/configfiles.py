@@ -65,14 +65,16 @@ def available(kind: str) -> list[str]:
     return sorted(p.stem for p in d.glob("*.yaml")) if d.is_dir() else []
 
 
-def resolve(kind: str, name_or_path: str | os.PathLike) -> Path:
-    """configs/<kind>/<name>.yaml, or the given path if it is a file."""
+def resolve(kind: str, name_or_path: str | os.PathLike, also: tuple[str, ...] = ()) -> Path:
+    """configs/<kind>/<name>.yaml (then configs/<a>/<name>.yaml for each kind a in ``also``), or the given path
+    if it is a file."""
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") and p.is_file():
         return p
-    cand = configs_dir() / kind / f"{name_or_path}.yaml"
-    if cand.is_file():
-        return cand
+    for k in (kind, *also):
+        cand = configs_dir() / k / f"{name_or_path}.yaml"
+        if cand.is_file():
+            return cand
     singular = kind[:-1] if kind.endswith("s") else kind
     raise ConfigError(f"{singular} = {str(name_or_path)!r}: no such file or bundled name; expected a .yaml "
                       f"path or one of {', '.join(available(kind)) or '(none)'}")

@@ -3,9 +3,10 @@
 Written from the documented behaviour of ArduPilot Rover's steering controller (AR_AttitudeControl, used by
 Rover for boats in its heading-holding modes) and its documented parameters; no code is copied. The
 parameter names follow ArduPilot's (ATC_STR_ANG_P, ATC_STR_RAT_MAX, ATC_STR_ACC_MAX, ATC_STR_RAT_FF/P/I/
-IMAX/D/FLTT/FLTE/FLTD), and the defaults are ArduPilot's, so the `cascade` preset is "ArduPilot out of the
-box" on this hull. As in ArduPilot, the turn-rate loop's output is a normalised steering command in [-1, 1]
-(here: rudder / u_M), so the rate gains are per rad/s of turn-rate error.
+IMAX/D/FLTT/FLTE/FLTD), and the defaults are ArduPilot's (the bundled reference `cascade-defaults`: ArduPilot
+out of the box); the `cascade` preset holds the gains :func:`commissioned_gains` derives from lanxin's model.
+As in ArduPilot, the turn-rate loop's output is a normalised steering command in [-1, 1] (here: rudder / u_M),
+so the rate gains are per rad/s of turn-rate error.
 
 Outer (angle) loop, every internal step with the held measurement:
 
@@ -31,6 +32,7 @@ import math
 from ..common.params import Param, ParamTable, deg
 from ..common.units import wrap_pi
 from .base import Command, Controller, Tunable, register
+from .tlc import steady_turn_rate
 
 CASCADE_PARAMS = ParamTable("cascade", [
     Param("ang_p", "CAS_ANG_P", 2.0, 0.0, 100.0, "1/s",
@@ -64,6 +66,36 @@ CASCADE_PARAMS = ParamTable("cascade", [
     Param("max_gap_s", "CAS_MAX_GAP", 1.0, 0.001, 60.0, "s", "Calls further apart than this restart the cascade."),
 ], doc="ArduPilot Rover-style steering cascade: heading P with rate, stopping-distance and slew limits, then a "
        "turn-rate PID with feed-forward and an integrator frozen while the rudder is at its limit.")
+
+
+# ArduPilot Rover's quick tune (rover-quicktune.lua, its default ratios): FF = 0.9 x the steering per turn rate
+# it measures in a steady turn, P = I = 0.5 x FF.
+QUICKTUNE_FF_RATIO = 0.9
+QUICKTUNE_P_RATIO = 0.5
+QUICKTUNE_I_RATIO = 0.5
+ANGLE_LOOP_ZETA = 0.707   # damping of the heading loop over the tuned turn-rate loop (commissioned_gains)
+
+
+def commissioned_gains(K_per_s: float, T_s: float, alpha_s2_rad2: float, u_max_rad: float,
+                       lag_s: float) -> dict:
+    """The cascade's gains commissioned from a Norrbin model (eq. 1) and its steering gear's lag, as ArduPilot's
+    documented procedure sets them on a boat, with the heading gain it leaves to the user made explicit.
+
+    * ``rat_max_rad_s``: the steady turn rate at full rudder, r + alpha r^3 = K u_M (ATC_STR_RAT_MAX: the most
+      the boat can turn);
+    * ``acc_max_rad_s2``: the yaw acceleration full rudder gives from rest, K u_M / T (ATC_STR_ACC_MAX);
+    * ``rat_ff``, ``rat_p``, ``rat_i``: the quick tune's, on the model's steering per turn rate in a small
+      steady turn, 1 / (K u_M);
+    * ``ang_p``: ATC_STR_ANG_P for a heading loop damped by ANGLE_LOOP_ZETA over that rate loop, taken as a lag of
+      T / (1 + K u_M P) (FF and P on the first-order yaw rate of eq. 1) plus the steering gear's:
+      ang_p = 1 / (4 zeta^2 (T / (1 + K u_M P) + lag)).
+    """
+    ku = K_per_s * u_max_rad
+    ff = QUICKTUNE_FF_RATIO / ku
+    kp = QUICKTUNE_P_RATIO * ff
+    lag = T_s / (1.0 + ku * kp) + lag_s
+    return {"ang_p": 1.0 / (4.0 * ANGLE_LOOP_ZETA ** 2 * lag), "rat_max_rad_s": steady_turn_rate(K_per_s, alpha_s2_rad2, u_max_rad), "acc_max_rad_s2": ku / T_s,
+            "rat_ff": ff, "rat_p": kp, "rat_i": QUICKTUNE_I_RATIO * ff}
 
 
 def _lp_alpha(corner_hz: float, h_s: float) -> float:

@@ -412,7 +412,7 @@ def load_campaign(name_or_path: str | os.PathLike, controllers: list[str] | None
                           f"NAME@ENTRY)")
     if len(set(ctrls)) != len(ctrls):
         raise ConfigError(f"{src}: controllers = {ctrls!r}: a controller is listed twice")
-    reference = data.get("reference", "cascade")
+    reference = data.get("reference", "cascade-defaults")
     if not isinstance(reference, str):
         raise ConfigError(f"{src}: reference = {reference!r}: expected a preset name")
     for c in [*ctrls, reference]:

@@ -2,7 +2,8 @@
 
     J(gains) = mean over the campaign's conditions of  penalised ITAE(gains, condition) / ITAE(reference, condition)
 
-The reference is the spec's ``reference`` preset (default ``cascade``, ArduPilot's defaults: nobody's tuned
+The reference is the spec's ``reference`` preset (default ``cascade-defaults``, the bundled reference
+configs/references/cascade-defaults.yaml: ArduPilot's steering cascade with its default gains, nobody's tuned
 gains), run once per condition, so every condition weighs the same whatever its course change or sea. The
 constraints are checked per condition with the single-scenario tuner's penalties
 (usv_mav.experiments.tune.duty_penalised, cycle_penalised): the rudder-travel budget of a run (given per
