@@ -275,3 +275,18 @@ def test_the_lag_adaptation_finds_the_missing_lag_only_while_gated_and_stays_in_
     assert _synthetic_gear(0.3, False) == 0.0
     assert _synthetic_gear(-0.05, True) == 0.0
     assert _synthetic_gear(5.0, True) == 1.0
+
+
+def test_an_ideal_servo_model_passes_the_command_on_exactly():
+    """servo_step with no lag and no rate limit returns the command itself, not rudder + (command - rudder),
+    which differs in the last bit for these two values: a chattering run amplified that bit into another
+    trajectory (the ablation's 'signals in degrees' reading of vbac-paper, 8815.9 -> 5943.1 deg*s^2 on weak)."""
+    from usv_mav.control import servo
+
+    r, c = 0.34055830684172717, -0.23602472870528707
+    assert r + (c - r) != c
+    lag_a, rate_step = servo.servo_constants(0.0, 0.0, 0.001)
+    assert servo.servo_step(r, c, lag_a, rate_step) == (c, False)
+    lag_a, rate_step = servo.servo_constants(0.1, deg_to_rad(20.0), 0.001)
+    u, limited = servo.servo_step(r, c, lag_a, rate_step)
+    assert limited and u == pytest.approx(r - deg_to_rad(20.0) * 0.001, abs=1e-15)
