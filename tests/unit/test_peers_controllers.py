@@ -215,3 +215,11 @@ def test_degrees_only_at_the_edge():
     p = load_preset(DEFAULTS).params
     assert p.acc_max_rad_s2 == pytest.approx(120.0 * DEG_TO_RAD)
     assert p.rat_max_rad_s * RAD_TO_DEG == pytest.approx(120.0)
+
+
+def test_a_bad_controller_name_lists_the_presets_and_the_references():
+    from usv_mav.common.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^controller = 'cascade-default': no such file or bundled name; "
+                                          r"expected a \.yaml path or one of .*cascade-tuned.*cascade-defaults"):
+        load_preset("cascade-default")

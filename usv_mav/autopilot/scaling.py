@@ -138,7 +138,8 @@ def gear_paced(vehicle: ParamSet) -> tuple[float, float] | None:
 
 def scale_params(ps: ParamSet, kind: str, design, vehicle: ParamSet, source: str = "") -> ParamSet:
     """``ps`` (stated for ``design``: a vehicle ParamSet, RELATIVE or ABSOLUTE) turned into the values right
-    for ``vehicle`` (at its :func:`loop_scales`). One line (ConfigError) when a scaled value leaves its declared range."""
+    for ``vehicle`` (at its :func:`loop_scales`). One line (ConfigError) when a scaled value leaves its declared
+    range."""
     if design == ABSOLUTE or kind not in DIMENSIONS:
         return ps
     if design == RELATIVE:

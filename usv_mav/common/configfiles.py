@@ -76,8 +76,9 @@ def resolve(kind: str, name_or_path: str | os.PathLike, also: tuple[str, ...] = 
         if cand.is_file():
             return cand
     singular = kind[:-1] if kind.endswith("s") else kind
+    names = [n for k in (kind, *also) for n in available(k)]
     raise ConfigError(f"{singular} = {str(name_or_path)!r}: no such file or bundled name; expected a .yaml "
-                      f"path or one of {', '.join(available(kind)) or '(none)'}")
+                      f"path or one of {', '.join(names) or '(none)'}")
 
 
 def is_bundled(path: Path) -> bool:

@@ -94,7 +94,8 @@ def commissioned_gains(K_per_s: float, T_s: float, alpha_s2_rad2: float, u_max_r
     ff = QUICKTUNE_FF_RATIO / ku
     kp = QUICKTUNE_P_RATIO * ff
     lag = T_s / (1.0 + ku * kp) + lag_s
-    return {"ang_p": 1.0 / (4.0 * ANGLE_LOOP_ZETA ** 2 * lag), "rat_max_rad_s": steady_turn_rate(K_per_s, alpha_s2_rad2, u_max_rad), "acc_max_rad_s2": ku / T_s,
+    return {"ang_p": 1.0 / (4.0 * ANGLE_LOOP_ZETA ** 2 * lag),
+            "rat_max_rad_s": steady_turn_rate(K_per_s, alpha_s2_rad2, u_max_rad), "acc_max_rad_s2": ku / T_s,
             "rat_ff": ff, "rat_p": kp, "rat_i": QUICKTUNE_I_RATIO * ff}
 
 

@@ -23,9 +23,9 @@ def servo_step(rudder_rad: float, command_rad: float, lag_a: float, rate_step: f
     """One step of the servo model: (new rudder, rate-limited). Lag toward the command, then the slew limit.
     With no lag (lag_a = 1) and no rate limit it is the command itself, exactly (not rudder + (command - rudder),
     which can differ in the last bit): an ideal servo changes nothing, bit for bit."""
-    du = (command_rad - rudder_rad) * lag_a
     if lag_a == 1.0 and rate_step == math.inf:
         return command_rad, False
+    du = (command_rad - rudder_rad) * lag_a
     if du > rate_step:
         return rudder_rad + rate_step, True
     if du < -rate_step:
