@@ -7,6 +7,7 @@ Real processes on real UDP sockets on 127.0.0.1 with free ports. Waits are bound
 
 from __future__ import annotations
 
+import dataclasses
 import fcntl
 import json
 import os
@@ -18,6 +19,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+from usv_mav.autopilot.presets import load_preset
 from usv_mav.mavlink.link import free_udp_port
 from usv_mav.mavlink.link import mavlink as M
 from usv_mav.testing.gcs_client import GcsClient
@@ -251,9 +253,6 @@ def printed_vbac():
     """vbac-paper without the three servo repairs it carries for a boat with a steering gear (servo_aware,
     rb_layer_ratio, linearize_about at the table's defaults): the paper's design as printed, which chatters on a
     real servo (docs/paper-fidelity.md section 19)."""
-    import dataclasses
-
-    from usv_mav.autopilot.presets import load_preset
     p = load_preset("vbac-paper")
     return dataclasses.replace(p, params=p.params.replace(
         "<printed, no servo repairs>", servo_aware=False, rb_layer_ratio=0.0, linearize_about="measured"))

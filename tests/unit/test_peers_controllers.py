@@ -8,6 +8,7 @@ import pytest
 from sim_vehicle.scenario import Scenario, load_scenario
 from tests.helpers import ROOT
 from usv_mav.autopilot.presets import load_preset, load_vehicle
+from usv_mav.common.errors import ConfigError
 from usv_mav.common.units import DEG_TO_RAD, RAD_TO_DEG
 from usv_mav.control import CONTROLLERS
 from usv_mav.control.cascade import commissioned_gains
@@ -218,8 +219,6 @@ def test_degrees_only_at_the_edge():
 
 
 def test_a_bad_controller_name_lists_the_presets_and_the_references():
-    from usv_mav.common.errors import ConfigError
-
     with pytest.raises(ConfigError, match=r"^controller = 'cascade-default': no such file or bundled name; "
                                           r"expected a \.yaml path or one of .*cascade-tuned.*cascade-defaults"):
         load_preset("cascade-default")

@@ -281,8 +281,6 @@ def test_an_ideal_servo_model_passes_the_command_on_exactly():
     """servo_step with no lag and no rate limit returns the command itself, not rudder + (command - rudder),
     which differs in the last bit for these two values: a chattering run amplified that bit into another
     trajectory (the ablation's 'signals in degrees' reading of vbac-paper, 8815.9 -> 5943.1 deg*s^2 on weak)."""
-    from usv_mav.control import servo
-
     r, c = 0.34055830684172717, -0.23602472870528707
     assert r + (c - r) != c
     lag_a, rate_step = servo.servo_constants(0.0, 0.0, 0.001)
